@@ -1,0 +1,287 @@
+"""The MPS scheme and run parameters as validated, typed objects.
+
+``Scheme`` holds every numerical option of the method (operators, stabilisers, time-step factors,
+linear solver); ``RunParams`` holds the physical case.  Both refuse unknown keys and bad values
+with an error that names the key, the value and what is allowed (PySPH-style), before any compute.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A user-facing configuration error: names the key, the bad value and what is allowed."""
+
+
+def _choices(name, value, allowed):
+    if value not in allowed:
+        raise ConfigError(f"{name}={value!r} is not allowed; choose one of {list(allowed)}")
+
+
+def _positive(name, value, allow_zero=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{name}={value!r} must be a finite number")
+    if value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(f"{name}={value!r} must be {bound}")
+
+
+def _in_range(name, value, lo, hi, lo_open=True, hi_open=True):
+    _positive(name, abs(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value, allow_zero=True)
+    ok_lo = value > lo if lo_open else value >= lo
+    ok_hi = value < hi if hi_open else value <= hi
+    if not (ok_lo and ok_hi):
+        lb = "(" if lo_open else "["
+        hb = ")" if hi_open else "]"
+        raise ConfigError(f"{name}={value!r} must lie in {lb}{lo}, {hi}{hb}")
+
+
+def _coerce(cls, name, raw):
+    """Convert a string from the command line (``--set key=value``) to the field's type."""
+    f = {f.name: f for f in fields(cls)}[name]
+    typ = f.type if isinstance(f.type, str) else f.type.__name__
+    if not isinstance(raw, str):
+        return raw
+    try:
+        if typ == "bool":
+            low = raw.lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError
+        if typ == "int":
+            return int(raw)
+        if typ == "float":
+            return float(raw)
+    except ValueError:
+        raise ConfigError(f"{name}={raw!r} must be of type {typ}") from None
+    return raw
+
+
+class _Options:
+    """Shared behaviour: construction from a mapping that refuses unknown keys."""
+
+    @classmethod
+    def option_names(cls):
+        return [f.name for f in fields(cls)]
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None = None):
+        values = dict(values or {})
+        names = cls.option_names()
+        for key in values:
+            if key not in names:
+                close = difflib.get_close_matches(key, names, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ConfigError(
+                    f"unknown {cls._what} option {key!r}{hint}; allowed: {sorted(names)}"
+                )
+        kwargs = {k: _coerce(cls, k, v) for k, v in values.items()}
+        for k, v in kwargs.items():
+            typ = {f.name: f.type for f in fields(cls)}[k]
+            typ = typ if isinstance(typ, str) else typ.__name__
+            if typ == "float" and isinstance(v, int) and not isinstance(v, bool):
+                kwargs[k] = float(v)
+            elif typ == "float" and not isinstance(v, float):
+                raise ConfigError(f"{k}={v!r} must be a number")
+            elif typ == "int" and (isinstance(v, bool) or not isinstance(v, int)):
+                raise ConfigError(f"{k}={v!r} must be an integer")
+            elif typ == "bool" and not isinstance(v, bool):
+                raise ConfigError(f"{k}={v!r} must be true or false")
+            elif typ == "str" and not isinstance(v, str):
+                raise ConfigError(f"{k}={v!r} must be a string")
+        return cls(**kwargs)
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes):
+        merged = self.to_dict()
+        merged.update(changes)
+        return type(self).from_dict(merged)
+
+
+GRADIENTS = ("pmin", "paper", "corrected")
+VISCOSITIES = ("explicit", "implicit")
+SOURCES = ("pnd", "mixed")
+LAPLACIANS = ("original", "khayyer_gotoh")
+WALL_VELOCITIES = ("zero", "mirror")
+LINEAR_SOLVERS = ("cg",)
+
+
+@dataclass(frozen=True)
+class Scheme(_Options):
+    """Numerical options of the MPS method (paper §2); defaults follow the paper's simulator lineage.
+
+    Operators
+      re_factor          effective radius r_e / l0 (paper: 2.1)
+      gradient           pressure gradient: 'pmin' (P_j - P_min, Koshizuka), 'paper' (Eq. 5 as
+                         printed, P_j - P_i), 'corrected' (renormalised, Khayyer & Gotoh 2009)
+      laplacian          'original' (Eqs. 6-7) or 'khayyer_gotoh' (higher-order, 2010)
+      viscosity          'explicit' (sub-stepped when the diffusion limit is below dt) or 'implicit'
+      wall_velocity      velocity given to wall/dummy particles in the viscous term: 'zero' (paper)
+                         or 'mirror' (antisymmetric image of the fluid, a no-slip extension)
+    Pressure Poisson equation
+      source             'pnd' (PND deviation, §2.3) or 'mixed' (Tanaka & Masunaga 2010)
+      relaxation         gamma: the PND-deviation source is multiplied by it
+      compressibility    alpha (1/Pa) on the matrix diagonal, alpha/dt^2 * P; it is the pressure
+                         reference of the closed channel (no free surface): without it the PPE of a
+                         closed periodic channel is singular
+      clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage)
+      ppe_rtol, ppe_maxiter    preconditioned CG: relative residual tolerance and iteration cap
+    Free surface (§2.2.2, mixed criterion: both must hold)
+      surface_beta_pnd   pnd < beta * n0 (paper 0.97)
+      surface_beta_count neighbour count (Eq. 9 weight) < beta * N0 (paper 0.85)
+    Stabilisers
+      collision          particle collision model (Koshizuka) for pairs closer than
+                         collision_distance * l0, restitution collision_restitution
+    Time step (dt = min of the limits, fixed within each output interval)
+      courant            dt <= courant * l0 / max|u|
+      body_force_factor  dt <= body_force_factor * sqrt(l0 / |F|)
+      dt_max             dt <= dt_max (s)
+      diffusion_factor   explicit viscosity sub-step <= diffusion_factor * l0^2 / nu
+    Neighbour search
+      skin               Verlet-list skin as a fraction of l0; the list is rebuilt when any
+                         particle has moved half of it
+    """
+
+    _what = "scheme"
+
+    re_factor: float = 2.1
+    gradient: str = "pmin"
+    laplacian: str = "original"
+    viscosity: str = "explicit"
+    wall_velocity: str = "zero"
+    source: str = "pnd"
+    relaxation: float = 0.2
+    mixed_pnd_weight: float = 0.01
+    compressibility: float = 1e-8
+    clip_negative_pressure: bool = True
+    ppe_rtol: float = 1e-8
+    ppe_maxiter: int = 2000
+    surface_beta_pnd: float = 0.97
+    surface_beta_count: float = 0.85
+    collision: bool = False
+    collision_distance: float = 0.5
+    collision_restitution: float = 0.2
+    courant: float = 0.2
+    body_force_factor: float = 0.25
+    dt_max: float = 1e-4
+    diffusion_factor: float = 0.1
+    skin: float = 0.3
+
+    def __post_init__(self):
+        _in_range("re_factor", self.re_factor, 1.0, 5.0)
+        _choices("gradient", self.gradient, GRADIENTS)
+        _choices("laplacian", self.laplacian, LAPLACIANS)
+        _choices("viscosity", self.viscosity, VISCOSITIES)
+        _choices("wall_velocity", self.wall_velocity, WALL_VELOCITIES)
+        _choices("source", self.source, SOURCES)
+        _in_range("relaxation", self.relaxation, 0.0, 1.0, hi_open=False)
+        _in_range("mixed_pnd_weight", self.mixed_pnd_weight, 0.0, 1.0, lo_open=False, hi_open=False)
+        _positive("compressibility", self.compressibility, allow_zero=True)
+        _in_range("ppe_rtol", self.ppe_rtol, 0.0, 1.0)
+        if self.ppe_maxiter < 1:
+            raise ConfigError(f"ppe_maxiter={self.ppe_maxiter!r} must be >= 1")
+        _in_range("surface_beta_pnd", self.surface_beta_pnd, 0.0, 1.0, hi_open=False)
+        _in_range("surface_beta_count", self.surface_beta_count, 0.0, 1.0, hi_open=False)
+        _in_range("collision_distance", self.collision_distance, 0.0, 1.0, hi_open=False)
+        _in_range("collision_restitution", self.collision_restitution, 0.0, 1.0, lo_open=False, hi_open=False)
+        _in_range("courant", self.courant, 0.0, 1.0, hi_open=False)
+        _positive("body_force_factor", self.body_force_factor)
+        _positive("dt_max", self.dt_max)
+        _in_range("diffusion_factor", self.diffusion_factor, 0.0, 0.5, hi_open=False)
+        _in_range("skin", self.skin, 0.0, 1.0, lo_open=False, hi_open=False)
+
+
+CASES = ("poiseuille", "falling_film")
+
+
+@dataclass(frozen=True)
+class RunParams(_Options):
+    """The physical case (paper §3-4).
+
+      case        'poiseuille' (§4.1, plates at y = 0 and y = L) or 'falling_film' (§4.2, plate at
+                  y = 0, free surface on top)
+      angle       inclination theta in degrees, 0 < theta < 90; body force (g sin theta,
+                  -normal_gravity_scale * g cos theta) reproduces Table 1
+      spacing     initial particle distance l0 (m); must divide L and periodic_length
+      L           channel width / nominal film thickness (m).  The paper does not state it; the
+                  default 0.012 m is the multiple of all four of its spacings (0.2, 0.5, 0.8,
+                  1.0 mm; their LCM is 4 mm) nearest the suggested 0.01 m with the finer resolution
+      periodic_length  length of the periodic box in x (m)
+      nu, rho, g  kinematic viscosity (m2/s), density (kg/m3), gravity (m/s2)
+      normal_gravity_scale  factor on F_y (1 = paper, 0 = no gravity across the flow)
+      t_end, output_interval  simulated time and profile recording interval (s)
+      perturbation  random initial displacement of fluid particles, fraction of l0 (0 = lattice)
+      seed        seed of that displacement
+    """
+
+    _what = "run"
+
+    case: str = "poiseuille"
+    angle: float = 5.0
+    spacing: float = 0.001
+    L: float = 0.012
+    periodic_length: float = 0.012
+    nu: float = 1e-3
+    rho: float = 1000.0
+    g: float = 9.81
+    normal_gravity_scale: float = 1.0
+    t_end: float = 5.0
+    output_interval: float = 0.01
+    perturbation: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        _choices("case", self.case, CASES)
+        _in_range("angle", self.angle, 0.0, 90.0)
+        for name in ("spacing", "L", "periodic_length", "nu", "rho", "t_end", "output_interval"):
+            _positive(name, getattr(self, name))
+        _positive("g", self.g, allow_zero=True)
+        _positive("normal_gravity_scale", self.normal_gravity_scale, allow_zero=True)
+        _in_range("perturbation", self.perturbation, 0.0, 0.25, lo_open=False, hi_open=False)
+        for name, length, minimum in (("L", self.L, 4), ("periodic_length", self.periodic_length, 1)):
+            ratio = length / self.spacing
+            if abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
+                raise ConfigError(
+                    f"spacing={self.spacing!r} does not divide {name}={length!r} "
+                    f"({name}/spacing = {ratio:.6g}); choose a spacing with an integer ratio"
+                )
+            if round(ratio) < minimum:
+                raise ConfigError(
+                    f"spacing={self.spacing!r} gives {round(ratio)} particle layers across "
+                    f"{name}={length!r}; at least {minimum} are needed"
+                )
+        if self.output_interval > self.t_end:
+            raise ConfigError(
+                f"output_interval={self.output_interval!r} is longer than t_end={self.t_end!r}"
+            )
+
+    @property
+    def force(self):
+        """Body force (F_x, F_y) in m/s2: g (sin theta, -s cos theta), Table 1 for s = 1."""
+        th = math.radians(self.angle)
+        return self.g * math.sin(th), -self.normal_gravity_scale * self.g * math.cos(th)
+
+
+def split_options(values: dict[str, Any]):
+    """Split a flat ``{key: value}`` mapping (``--set`` pairs) into RunParams and Scheme parts."""
+    run_keys, scheme_keys = set(RunParams.option_names()), set(Scheme.option_names())
+    run, scheme = {}, {}
+    for k, v in values.items():
+        if k in run_keys:
+            run[k] = v
+        elif k in scheme_keys:
+            scheme[k] = v
+        else:
+            names = sorted(run_keys | scheme_keys)
+            close = difflib.get_close_matches(k, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(f"unknown option {k!r}{hint}; allowed: {names}")
+    return run, scheme
