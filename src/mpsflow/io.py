@@ -1,0 +1,85 @@
+"""netCDF output with CF-style attributes and provenance, written atomically."""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import xarray as xr
+
+from . import __version__
+
+
+def git_commit(path: str | os.PathLike | None = None) -> str:
+    """The git commit of the source tree (``unknown`` outside a checkout)."""
+    here = Path(path) if path else Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        )
+        if out.returncode == 0:
+            dirty = subprocess.run(
+                ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True, text=True, timeout=5,
+            ).stdout.strip()
+            return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return "unknown"
+
+
+def provenance(config: dict | None = None) -> dict:
+    """Global attributes every mpsflow file carries (version, commit, creation time, config)."""
+    attrs = {
+        "Conventions": "CF-1.10",
+        "source": f"mpsflow {__version__}",
+        "mpsflow_version": __version__,
+        "git_commit": git_commit(),
+        "date_created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "references": "Motezuki F.K., Cheng L.Y., An experiment on the numerical damping of the MPS method",
+    }
+    if config is not None:
+        attrs["config"] = json.dumps(config, sort_keys=True)
+    return attrs
+
+
+def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to a temporary file beside ``path`` and rename it into place when complete.
+
+    A killed writer leaves at most a ``.tmp`` file, never a file at ``path`` that looks finished.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text_atomic(text: str, path: str | os.PathLike) -> Path:
+    """Atomic counterpart of ``Path.write_text`` (tables, JSON)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
