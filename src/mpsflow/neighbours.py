@@ -1,0 +1,150 @@
+"""O(N) neighbour search: a cell-linked list periodic in x, turned into a Verlet (CSR) list.
+
+Pairs are kept up to ``cutoff = re + skin``; operators test r < re themselves, so the list stays
+valid until some particle has moved half the skin.  Rows are built in a fixed order (cells, then
+particles by index), so the list, and every sum over it, is the same for any thread count.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import DUMMY
+
+
+@njit(cache=True, inline="always")
+def periodic_dx(dx, Lx):
+    """Minimum-image x separation in a periodic box of length Lx."""
+    if dx > 0.5 * Lx:
+        return dx - Lx
+    if dx < -0.5 * Lx:
+        return dx + Lx
+    return dx
+
+
+def grid_shape(Lx, ymin, ymax, cutoff):
+    """Cells of size >= cutoff: ncx along the periodic x (>= 3 so the 3 x-neighbours differ)."""
+    ncx = int(np.floor(Lx / cutoff))
+    if ncx < 3:
+        raise ValueError(
+            f"periodic_length={Lx!r} must be at least 3 search cells (3 x {cutoff:.3g} m) long"
+        )
+    ncy = max(int(np.ceil((ymax - ymin) / cutoff)), 1)
+    return ncx, ncy
+
+
+@njit(cache=True)
+def cell_index(x, y, Lx, ymin, ncx, ncy, cell_h):
+    """Linear cell index (iy * ncx + ix) of each particle; x is assumed wrapped into [0, Lx)."""
+    n = x.shape[0]
+    cx = Lx / ncx
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        ix = int(x[i] / cx)
+        if ix >= ncx:
+            ix = ncx - 1
+        elif ix < 0:
+            ix = 0
+        iy = int((y[i] - ymin) / cell_h)
+        if iy >= ncy:
+            iy = ncy - 1
+        elif iy < 0:
+            iy = 0
+        out[i] = iy * ncx + ix
+    return out
+
+
+@njit(cache=True)
+def cell_list(cells, ncell):
+    """Counting sort: particles of cell c are order[start[c]:start[c+1]] (stable, O(N))."""
+    n = cells.shape[0]
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        start[cells[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cells[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return start, order
+
+
+@njit(cache=True, parallel=True)
+def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
+    n = x.shape[0]
+    c2 = cutoff * cutoff
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for i in prange(n):
+        if kind[i] == DUMMY:
+            continue  # dummy particles only complete the sums of others (§2.2.1)
+        ci = cells[i]
+        ix, iy = ci % ncx, ci // ncx
+        cnt = 0
+        for dyc in range(-1, 2):
+            jy = iy + dyc
+            if jy < 0 or jy >= ncy:
+                continue
+            for dxc in range(-1, 2):
+                jx = (ix + dxc) % ncx
+                c = jy * ncx + jx
+                for k in range(start[c], start[c + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    dx = periodic_dx(x[j] - x[i], Lx)
+                    dy = y[j] - y[i]
+                    if dx * dx + dy * dy < c2:
+                        cnt += 1
+        counts[i + 1] = cnt
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    nbr = np.empty(counts[n], dtype=np.int32)
+    for i in prange(n):
+        if kind[i] == DUMMY:
+            continue
+        ci = cells[i]
+        ix, iy = ci % ncx, ci // ncx
+        p = counts[i]
+        for dyc in range(-1, 2):
+            jy = iy + dyc
+            if jy < 0 or jy >= ncy:
+                continue
+            for dxc in range(-1, 2):
+                jx = (ix + dxc) % ncx
+                c = jy * ncx + jx
+                for k in range(start[c], start[c + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    dx = periodic_dx(x[j] - x[i], Lx)
+                    dy = y[j] - y[i]
+                    if dx * dx + dy * dy < c2:
+                        nbr[p] = j
+                        p += 1
+    return counts, nbr
+
+
+def neighbour_list(x, y, kind, Lx, ymin, ymax, cutoff):
+    """CSR neighbour list ``(start, nbr)``: neighbours of i are ``nbr[start[i]:start[i+1]]``.
+
+    Includes every particle j != i with minimum-image distance < cutoff (dummy rows are empty).
+    Also returns the cell order, used to sort particles so neighbour loops stay in cache.
+    """
+    ncx, ncy = grid_shape(Lx, ymin, ymax, cutoff)
+    cells = cell_index(x, y, Lx, ymin, ncx, ncy, cutoff)
+    start, order = cell_list(cells, ncx * ncy)
+    counts, nbr = _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff)
+    return counts, nbr, order
+
+
+def brute_force_pairs(x, y, Lx, cutoff):
+    """O(N^2) reference for tests: the set of (i, j) pairs closer than cutoff."""
+    dx = x[None, :] - x[:, None]
+    dx = dx - Lx * np.round(dx / Lx)
+    dy = y[None, :] - y[:, None]
+    close = (dx * dx + dy * dy < cutoff * cutoff) & ~np.eye(len(x), dtype=bool)
+    i, j = np.nonzero(close)
+    return set(zip(i.tolist(), j.tolist()))

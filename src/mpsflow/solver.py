@@ -1,0 +1,346 @@
+"""The semi-implicit MPS time loop (paper §2.3) with time-step control and health checks.
+
+One step from (r^n, u^n):
+
+1. explicit stage: u* = u^n + dt (nu <lap u> + F), the viscous term sub-stepped when the diffusion
+   limit is below dt (or solved implicitly); r* = r^n + dt u*;
+2. particle number density n* at r*, free-surface detection (mixed criterion, §2.2.2);
+3. implicit stage: the pressure Poisson equation with the PND-deviation source (``pressure.py``);
+4. correction: u^{n+1} = u* - (dt/rho) <grad P>, r^{n+1} = r* - (dt^2/rho) <grad P>;
+5. periodic wrap (§2.2.3) and the health checks.
+
+dt is fixed within each output interval (so outputs fall on exact times) and chosen at its start
+from the Courant, body-force and dt_max limits.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+
+import numpy as np
+from numba import njit, prange
+
+from . import boundaries, operators, pressure
+from .cases import Layout, build
+from .kernels import DUMMY, FLUID, LatticeConstants
+from .neighbours import neighbour_list
+from .scheme import RunParams, Scheme
+
+
+class SimulationError(RuntimeError):
+    """A run that went wrong: NaN, a particle escaping, a PPE that does not converge."""
+
+
+_LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL}
+_GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
+         "corrected": operators.GRAD_CORRECTED}
+_WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
+
+PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
+          "output")
+
+
+@njit(cache=True, parallel=True)
+def _explicit_viscous(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode,
+                      wall_mode, l0, nu, dts, nsub, fx, fy, lu, lv):
+    """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F at fixed positions."""
+    n = x.shape[0]
+    for _ in range(nsub):
+        operators.laplacian_velocity(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, coef,
+                                     lap_mode, wall_mode, l0, lu, lv)
+        for i in prange(n):
+            if kind[i] == FLUID:
+                u[i] += dts * (nu * lu[i] + fx)
+                v[i] += dts * (nu * lv[i] + fy)
+
+
+@njit(cache=True, parallel=True)
+def _move(x, y, u, v, kind, dt):
+    for i in prange(x.shape[0]):
+        if kind[i] == FLUID:
+            x[i] += dt * u[i]
+            y[i] += dt * v[i]
+
+
+@njit(cache=True, parallel=True)
+def _correct(x, y, u, v, gx, gy, kind, dt, rho):
+    for i in prange(x.shape[0]):
+        if kind[i] == FLUID:
+            du = -dt / rho * gx[i]
+            dv = -dt / rho * gy[i]
+            u[i] += du
+            v[i] += dv
+            x[i] += dt * du
+            y[i] += dt * dv
+
+
+@njit(cache=True)
+def _health(x, y, u, v, p, kind, y_low, y_high, vmax):
+    """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
+    3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
+    for i in range(x.shape[0]):
+        if kind[i] != FLUID:
+            continue
+        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
+                and math.isfinite(v[i]) and math.isfinite(p[i])):
+            return i, 1
+        if y[i] <= y_low or y[i] >= y_high:
+            return i, 2
+        if u[i] * u[i] + v[i] * v[i] > vmax * vmax:
+            return i, 3
+    return -1, 0
+
+
+@njit(cache=True)
+def _fluid_speed_max(u, v, kind):
+    m = 0.0
+    for i in range(u.shape[0]):
+        if kind[i] == FLUID:
+            s = u[i] * u[i] + v[i] * v[i]
+            if s > m:
+                m = s
+    return math.sqrt(m)
+
+
+class Simulation:
+    """An MPS run of one case: ``Simulation(params, scheme).run()`` returns the recorded profiles."""
+
+    def __init__(self, params: RunParams, scheme: Scheme | None = None, progress: bool = False):
+        self.params = params
+        self.scheme = scheme or Scheme()
+        self.progress = progress
+        s, l0 = self.scheme, params.spacing
+        self.l0 = l0
+        self.lc = LatticeConstants(l0, s.re_factor)
+        self.re = self.lc.re
+        self.cutoff = self.re + s.skin * l0
+        lay: Layout = build(params)
+        self.layout = lay
+        self.Lx = lay.Lx
+        self.x, self.y = lay.x.copy(), lay.y.copy()
+        self.kind = lay.kind.copy()
+        self.plane, self.normal = lay.plane.copy(), lay.normal.copy()
+        self.ids = np.arange(self.x.size)
+        n = self.x.size
+        self.u = np.zeros(n)
+        self.v = np.zeros(n)
+        self.p = np.zeros(n)
+        self.pnd = np.zeros(n)
+        self.count = np.zeros(n)
+        self.surface = np.zeros(n, dtype=np.bool_)
+        self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
+        self.fx, self.fy = params.force
+        self.lap_mode = _LAP[s.laplacian]
+        self.lap_coef = self.lc.laplacian_coef if s.laplacian == "original" else self.lc.hl_coef
+        self.grad_mode = _GRAD[s.gradient]
+        self.wall_mode = _WALLV[s.wall_velocity]
+        self.d_over_n0 = 2.0 / self.lc.n0
+        self.time = 0.0
+        self.step_count = 0
+        self.timers = dict.fromkeys(PHASES, 0.0)
+        self.ppe_iters: list[int] = []
+        self.visc_iters: list[int] = []
+        self.rebuilds = 0
+        self.dt_used: list[float] = []
+        self.nsub_used: list[int] = []
+        self._xref = None
+        self._rebuild()
+
+    # -- neighbour list -------------------------------------------------------------------------
+    def _rebuild(self):
+        t0 = _time.perf_counter()
+        boundaries.wrap_periodic(self.x, self.Lx)
+        start, nbr, order = neighbour_list(self.x, self.y, self.kind, self.Lx, self.layout.ymin,
+                                           self.layout.ymax, self.cutoff)
+        if self.rebuilds % 10 == 0 and not np.array_equal(order, np.arange(order.size)):
+            # keep particles sorted by cell so neighbour loops stay in cache
+            for name in ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd",
+                         "count", "surface"):
+                setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+            start, nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, self.layout.ymin,
+                                           self.layout.ymax, self.cutoff)
+        self.start, self.nbr = start, nbr
+        self._xref, self._yref = self.x.copy(), self.y.copy()
+        self.rebuilds += 1
+        self.timers["neighbours"] += _time.perf_counter() - t0
+
+    # -- time-step control ----------------------------------------------------------------------
+    def choose_dt(self, interval: float):
+        """(dt, steps, viscous sub-steps) for the next output interval."""
+        s, l0 = self.scheme, self.l0
+        limits = [s.dt_max]
+        umax = _fluid_speed_max(self.u, self.v, self.kind)
+        if umax > 0:
+            limits.append(s.courant * l0 / umax)
+        fmag = math.hypot(self.fx, self.fy)
+        if fmag > 0:
+            limits.append(s.body_force_factor * math.sqrt(l0 / fmag))
+        dt = min(limits)
+        steps = max(1, math.ceil(interval / dt * (1 - 1e-12)))
+        dt = interval / steps
+        nsub = 1
+        if s.viscosity == "explicit":
+            dt_visc = s.diffusion_factor * l0 * l0 / self.params.nu
+            nsub = max(1, math.ceil(dt / dt_visc * (1 - 1e-12)))
+        return dt, steps, nsub
+
+    # -- one step ---------------------------------------------------------------------------------
+    def step(self, dt: float, nsub: int = 1):
+        s, prm, b = self.scheme, self.params, self._buf
+        T = self.timers
+        if operators.max_displacement(self.x, self.y, self._xref, self._yref, self.Lx) > 0.5 * s.skin * self.l0:
+            self._rebuild()
+        x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
+        args_nb = (self.start, self.nbr, self.re, self.Lx)
+
+        t0 = _time.perf_counter()
+        if s.viscosity == "explicit":
+            _explicit_viscous(x, y, u, v, kind, self.plane, self.normal, *args_nb, self.lap_coef,
+                              self.lap_mode, self.wall_mode, self.l0, prm.nu, dt / nsub, nsub,
+                              self.fx, self.fy, b["lu"], b["lv"])
+        else:
+            self._implicit_viscous(dt)
+        _move(x, y, u, v, kind, dt)
+        if s.collision:
+            operators.collision(x, y, u, v, kind, self.start, self.nbr, self.Lx,
+                                s.collision_distance * self.l0, s.collision_restitution, dt,
+                                b["un"], b["vn"])
+        t1 = _time.perf_counter()
+        T["viscosity"] += t1 - t0
+
+        operators.particle_number_density(x, y, kind, *args_nb, self.pnd, self.count)
+        boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
+                                s.surface_beta_pnd, s.surface_beta_count, self.surface)
+        t2 = _time.perf_counter()
+        T["pnd_surface"] += t2 - t1
+
+        row, nrow = pressure.unknown_rows(kind, self.surface)
+        mixed = s.source == "mixed"
+        if mixed:
+            operators.divergence(x, y, u, v, kind, *args_nb, self.d_over_n0, b["divu"])
+        rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
+                                  s.relaxation, mixed, s.mixed_pnd_weight)
+        indptr, indices, data = pressure.assemble_ppe(
+            x, y, kind, row, nrow, *args_nb, self.lc.laplacian_coef,
+            s.compressibility * prm.rho / (dt * dt))
+        t3 = _time.perf_counter()
+        T["ppe_assembly"] += t3 - t2
+
+        sol = pressure.gather_rows(self.p, row, nrow)
+        it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+        if not (res <= s.ppe_rtol) and nrow > 0:
+            raise SimulationError(
+                f"step {self.step_count + 1} (t = {self.time + dt:.6g} s): the pressure Poisson "
+                f"equation did not converge: relative residual {res:.3e} > ppe_rtol = "
+                f"{s.ppe_rtol:g} after {it} iterations (ppe_maxiter = {s.ppe_maxiter})")
+        pressure.scatter_rows(sol, row, self.p, s.clip_negative_pressure)
+        self.ppe_iters.append(it)
+        t4 = _time.perf_counter()
+        T["ppe_solve"] += t4 - t3
+
+        operators.gradient(x, y, self.p, kind, *args_nb, self.d_over_n0, self.grad_mode,
+                           b["gx"], b["gy"])
+        _correct(x, y, u, v, b["gx"], b["gy"], kind, dt, prm.rho)
+        boundaries.wrap_periodic(x, self.Lx)
+        self.time += dt
+        self.step_count += 1
+        self._check(dt)
+        T["correction"] += _time.perf_counter() - t4
+
+    def _implicit_viscous(self, dt):
+        s, prm = self.scheme, self.params
+        row, m, indptr, indices, data = pressure.assemble_viscous(
+            self.x, self.y, self.kind, self.plane, self.normal, self.start, self.nbr, self.re,
+            self.Lx, self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt)
+        fl = row >= 0
+        order = np.argsort(row[fl], kind="stable")
+        idx = np.nonzero(fl)[0][order]
+        for comp, f in ((self.u, self.fx), (self.v, self.fy)):
+            rhs = comp[idx] + dt * f
+            sol = comp[idx].copy()
+            it, res = pressure.pcg(indptr, indices, data, rhs, sol, 1e-12, 500)
+            if not res <= 1e-10:
+                raise SimulationError(
+                    f"step {self.step_count + 1}: implicit viscosity solve did not converge "
+                    f"(relative residual {res:.3e} after {it} iterations)")
+            comp[idx] = sol
+            self.visc_iters.append(it)
+
+    def _check(self, dt):
+        vmax = self.l0 / dt  # a fluid particle may not move more than l0 in one step
+        i, code = _health(self.x, self.y, self.u, self.v, self.p, self.kind, self.layout.y_low,
+                          self.layout.y_high, vmax)
+        if code == 0:
+            return
+        where = (f"step {self.step_count} (t = {self.time:.6g} s), particle {int(self.ids[i])} "
+                 f"at (x, y) = ({self.x[i]:.6g}, {self.y[i]:.6g}) m")
+        if code == 1:
+            why = "its position, velocity or pressure is not finite (NaN or inf)"
+        elif code == 2:
+            why = (f"it crossed a wall or left the domain (fluid must stay within "
+                   f"{self.layout.y_low:g} < y < {self.layout.y_high:g} m)")
+        else:
+            speed = math.hypot(self.u[i], self.v[i])
+            why = (f"its speed {speed:.3g} m/s moves it more than one spacing per step "
+                   f"(dt = {dt:.3g} s): the run is unstable; lower dt_max or courant")
+        raise SimulationError(f"{where}: {why}")
+
+    # -- run --------------------------------------------------------------------------------------
+    def run(self, t_end: float | None = None, output_interval: float | None = None,
+            max_steps: int | None = None):
+        """Advance to t_end, recording profiles every output_interval; returns a ProfileRecord."""
+        from .profiles import ProfileRecorder
+
+        prm = self.params
+        t_end = prm.t_end if t_end is None else t_end
+        interval = prm.output_interval if output_interval is None else output_interval
+        n_out = int(round(t_end / interval))
+        rec = ProfileRecorder(self)
+        rec.record(self, ppe_mean=0.0, dt=0.0)
+        wall0 = _time.perf_counter()
+        last_print = wall0
+        for k in range(1, n_out + 1):
+            dt, steps, nsub = self.choose_dt(interval)
+            self.dt_used.append(dt)
+            self.nsub_used.append(nsub)
+            it0 = len(self.ppe_iters)
+            t_target = k * interval
+            for _ in range(steps):
+                self.step(dt, nsub)
+                if max_steps is not None and self.step_count >= max_steps:
+                    break
+            self.time = t_target if max_steps is None else self.time
+            t0 = _time.perf_counter()
+            rec.record(self, ppe_mean=float(np.mean(self.ppe_iters[it0:])) if len(self.ppe_iters) > it0 else 0.0, dt=dt)
+            self.timers["output"] += _time.perf_counter() - t0
+            if max_steps is not None and self.step_count >= max_steps:
+                break
+            now = _time.perf_counter()
+            if self.progress and (now - last_print > 10.0 or k == n_out):
+                rate = self.step_count / (now - wall0)
+                left = (now - wall0) * (n_out - k) / k
+                print(f"[mpsflow] t = {self.time:.4g} / {t_end:g} s, step {self.step_count}, "
+                      f"{rate:.0f} steps/s, about {left:.0f} s left", file=sys.stderr, flush=True)
+                last_print = now
+        self.wall_time = _time.perf_counter() - wall0
+        return rec
+
+    def stats(self):
+        it = np.asarray(self.ppe_iters) if self.ppe_iters else np.zeros(1)
+        out = dict(self.layout.counts)
+        out.update(
+            steps=self.step_count,
+            dt_min=float(min(self.dt_used)) if self.dt_used else 0.0,
+            dt_max=float(max(self.dt_used)) if self.dt_used else 0.0,
+            viscous_substeps_max=int(max(self.nsub_used)) if self.nsub_used else 0,
+            ppe_iterations_mean=float(it.mean()),
+            ppe_iterations_max=int(it.max()),
+            neighbour_rebuilds=self.rebuilds,
+            wall_time_s=float(getattr(self, "wall_time", 0.0)),
+            n0=self.lc.n0, lambda_m2=self.lc.lam, re_m=self.re,
+        )
+        n_part = self.x.size
+        if out["wall_time_s"] > 0:
+            out["particle_steps_per_s"] = n_part * self.step_count / out["wall_time_s"]
+        return out

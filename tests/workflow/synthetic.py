@@ -1,0 +1,98 @@
+"""Synthetic run files of exactly the run-file contract, and a stand-in ``mpsflow simulate``.
+
+``synthetic_run`` builds a dataset whose profiles are the series solution with a viscosity
+``nu * (1 + damping)`` (so the expected delta_nu is known) plus optional seeded noise.
+Run as a script it mimics ``mpsflow simulate ... --out FILE`` so the Snakemake pipeline can be
+tested without the solver (``tests/workflow/bin/mpsflow`` calls it).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+import xarray as xr
+
+from mpsflow import io
+from mpsflow.analytic import SOLUTIONS
+from mpsflow.scheme import RunParams, Scheme, split_options
+
+
+def synthetic_run(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output_interval=0.02,
+                  damping=0.0, noise=0.0, seed=0, scheme=None, **run_kw) -> xr.Dataset:
+    p = RunParams.from_dict(dict(case=case, angle=float(angle), spacing=float(spacing),
+                                 t_end=float(t_end), output_interval=float(output_interval),
+                                 **run_kw))
+    sch = Scheme.from_dict(scheme or {})
+    l0, L = p.spacing, p.L
+    Fx, Fy = p.force
+    n_out = int(round(p.t_end / p.output_interval))
+    time = np.arange(n_out + 1) * p.output_interval
+    if case == "poiseuille":
+        n = int(round(L / l0)) - 1
+    else:
+        n = int(round(L / l0))
+    y = np.arange(1, n + 1) * l0
+    rng = np.random.default_rng(seed)
+    if case == "poiseuille":
+        L_eff = np.full(time.shape, L)
+    else:
+        L_eff = n * l0 + 0.5 * l0 + 1e-3 * l0 * np.sin(time)
+    nu_eff = p.nu * (1.0 + damping)
+    sol = SOLUTIONS[case]
+    y_mean = y[None, :] + 1e-3 * l0 * np.cos(time)[:, None] * (y[None, :] / L)
+    vx = np.stack([sol(y_mean[i], time[i], Fx, nu_eff, L_eff[i]) for i in range(time.size)])
+    if noise:
+        vx = vx + noise * rng.standard_normal(vx.shape) * np.max(np.abs(vx))
+    nx = int(round(p.periodic_length / l0))
+    count = np.full(vx.shape, nx, dtype="i4")
+    ds = xr.Dataset(
+        {
+            "vx": (("time", "y"), vx, {"units": "m s-1", "long_name": "x-averaged fluid velocity"}),
+            "y_mean": (("time", "y"), y_mean, {"units": "m"}),
+            "count": (("time", "y"), count, {"units": "1"}),
+            "L_eff": ("time", L_eff, {"units": "m"}),
+            "u_max": ("time", np.max(np.abs(vx), axis=1), {"units": "m s-1"}),
+            "ppe_iterations": ("time", np.full(time.shape, 10.0), {"units": "1"}),
+        },
+        coords={"time": ("time", time, {"units": "s"}), "y": ("y", y, {"units": "m"})},
+    )
+    cfg = {"run": p.to_dict(), "scheme": sch.to_dict()}
+    ds.attrs.update(io.provenance(cfg))
+    ds.attrs.update(
+        case=case, angle=p.angle, spacing=l0, L=L, periodic_length=p.periodic_length, nu=p.nu,
+        rho=p.rho, g=p.g, normal_gravity_scale=p.normal_gravity_scale, F_x=Fx, F_y=Fy,
+        n_fluid=int(n * nx), n_wall=nx * (2 if case == "poiseuille" else 1),
+        n_dummy=nx * (4 if case == "poiseuille" else 2), steps=n_out * 10, wall_time_s=0.01,
+        ppe_iterations_mean=10.0, ppe_iterations_max=12, synthetic=1,
+    )
+    return ds
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="mpsflow")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("simulate")
+    s.add_argument("--case", required=True)
+    s.add_argument("--angle", type=float, required=True)
+    s.add_argument("--spacing", type=float, required=True)
+    s.add_argument("--t-end", type=float, required=True)
+    s.add_argument("--output-interval", type=float, required=True)
+    s.add_argument("--set", action="append", default=[])
+    s.add_argument("--threads", type=int, default=1)
+    s.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    sets = dict(kv.split("=", 1) for kv in a.set)
+    run, scheme = split_options(sets)
+    run = {k: RunParams.from_dict({k: v}).to_dict()[k] for k, v in run.items()} if run else {}
+    scheme = Scheme.from_dict(scheme).to_dict()
+    ds = synthetic_run(a.case, a.angle, a.spacing, a.t_end, a.output_interval, damping=0.05,
+                       scheme=scheme, **run)
+    io.write_netcdf_atomic(ds, a.out)
+    print(json.dumps({"out": a.out, "sets": sets}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

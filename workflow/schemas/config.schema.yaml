@@ -1,0 +1,130 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  mpsflow study configuration (config.yaml). Every key is documented in docs/pipeline.md.
+  Unknown keys are rejected; missing keys take the defaults below.
+type: object
+additionalProperties: false
+properties:
+  cases:
+    description: benchmark cases to run
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: string, enum: [poiseuille, falling_film]}
+    default: [poiseuille, falling_film]
+  angles:
+    description: inclination angles (degrees), 0 < angle < 90
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+    default: [2, 5, 7.5, 10, 15]
+  spacings:
+    description: initial particle distances l0 (m); each must divide L and periodic_length
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+    default: [0.0002, 0.0005, 0.0008, 0.001]
+  physics:
+    description: physical parameters shared by every run
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      nu: {description: kinematic viscosity (m2/s), type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      rho: {description: density (kg/m3), type: number, exclusiveMinimum: 0, default: 1000.0}
+      g: {description: gravity (m/s2), type: number, minimum: 0, default: 9.81}
+      L: {description: channel width / film thickness (m), type: number, exclusiveMinimum: 0, default: 0.012}
+      periodic_length: {description: periodic box length in x (m), type: number, exclusiveMinimum: 0, default: 0.012}
+      normal_gravity_scale: {description: factor on the gravity component normal to the flow, type: number, minimum: 0, default: 1.0}
+  timing:
+    description: per-case end time, comparison time, averaging window and output interval (s)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      poiseuille:
+        $ref: "#/$defs/timing"
+        default: {t_end: 5.0, t_compare: 5.0, mean_window: 2.5, output_interval: 0.01}
+      falling_film:
+        $ref: "#/$defs/timing"
+        default: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01}
+  scheme:
+    description: >
+      options of mpsflow.scheme.Scheme passed to every run as --set key=value (empty = the
+      package defaults); validated by Scheme.from_dict before any job starts
+    type: object
+    default: {}
+    additionalProperties:
+      type: [string, number, boolean]
+  threads:
+    description: threads per simulation (handed to numba)
+    type: integer
+    minimum: 1
+    default: 1
+  analysis:
+    description: options of mpsflow.study.analyse_run
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      eta_points: {description: points of the common y/L grid, type: integer, minimum: 3, default: 51}
+      delta_nu_bounds:
+        description: search interval of the delta-nu fit, as multiples of nu (lo < 1 < hi)
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.02, 50.0]
+      y_position:
+        description: compare at each layer's measured mean height (mean) or at j*l0 (nominal)
+        type: string
+        enum: [mean, nominal]
+        default: mean
+  ablation:
+    description: >
+      scheme-variant ablation (issue 6), target `snakemake -j2 ablation`: every variant x
+      normal_gravity_scale x case x angle x spacing, written to results/ablation.nc
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      variants:
+        description: name -> Scheme options (merged over the top-level scheme block)
+        type: object
+        default: {}
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: {type: [string, number, boolean]}
+      normal_gravity_scales:
+        type: array
+        items: {type: number, minimum: 0}
+        uniqueItems: true
+        default: [0, 0.25, 0.5, 1]
+      cases:
+        type: array
+        items: {type: string, enum: [poiseuille, falling_film]}
+        uniqueItems: true
+        default: [poiseuille, falling_film]
+      angles:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+        uniqueItems: true
+        default: [2, 5, 15]
+      spacings:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+        uniqueItems: true
+        default: [0.001, 0.0005]
+$defs:
+  timing:
+    type: object
+    additionalProperties: false
+    required: [t_end, t_compare, mean_window, output_interval]
+    properties:
+      t_end: {description: simulated time (s), type: number, exclusiveMinimum: 0}
+      t_compare: {description: comparison time (s), must be an output time <= t_end, type: number, exclusiveMinimum: 0}
+      mean_window: {description: averaging window ending at t_compare (s), type: number, minimum: 0}
+      output_interval: {description: profile recording interval (s), type: number, exclusiveMinimum: 0}
