@@ -1,0 +1,132 @@
+"""Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``.
+
+User errors (bad option, unknown key, impossible value) exit with status 2 and one message that
+names the key, the value and what is allowed, before any compute and without writing a file.  A
+run that fails a health check exits with status 3, names the step and the reason, and writes no
+result file.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .scheme import CASES, ConfigError, RunParams, Scheme, split_options
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: same shape as ours, status 2
+        self.exit(2, f"mpsflow: error: {message}\n")
+
+
+def _parse_sets(pairs):
+    values = {}
+    for item in pairs or []:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected key=value")
+        key, val = item.split("=", 1)
+        key = key.strip()
+        if not key:
+            raise ConfigError(f"--set {item!r}: empty key")
+        values[key] = val.strip()
+    return values
+
+
+def build_options(args) -> tuple[RunParams, Scheme]:
+    """Resolve and validate the command-line options (raises ConfigError)."""
+    run = {"case": args.case, "angle": args.angle, "spacing": args.spacing}
+    if args.t_end is not None:
+        run["t_end"] = args.t_end
+    if args.output_interval is not None:
+        run["output_interval"] = args.output_interval
+    extra_run, scheme_opts = split_options(_parse_sets(args.set))
+    for k in extra_run:
+        if k in ("case", "angle", "spacing", "t_end", "output_interval"):
+            raise ConfigError(f"--set {k}=...: give {k} with its own option (--{k.replace('_', '-')})")
+    run.update(extra_run)
+    if run.get("case") == "falling_film" and args.t_end is None and "t_end" not in extra_run:
+        run["t_end"] = 1.5
+    params = RunParams.from_dict(run)
+    scheme = Scheme.from_dict(scheme_opts)
+    steps = params.t_end / params.output_interval
+    if abs(steps - round(steps)) > 1e-6 * steps:
+        raise ConfigError(
+            f"t_end={params.t_end!r} must be a whole multiple of output_interval="
+            f"{params.output_interval!r} (ratio {steps:.6g})")
+    return params, scheme
+
+
+def _cmd_simulate(args):
+    out = Path(args.out)
+    if out.suffix != ".nc":
+        raise ConfigError(f"--out={args.out!r} must name a .nc file")
+    params, scheme = build_options(args)
+    if args.threads is not None:
+        import numba
+
+        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
+            raise ConfigError(
+                f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}]")
+        numba.set_num_threads(args.threads)
+    from .io import write_netcdf_atomic
+    from .solver import Simulation, SimulationError
+
+    sim = Simulation(params, scheme, progress=not args.quiet)
+    try:
+        rec = sim.run()
+    except SimulationError as exc:
+        print(f"mpsflow: simulation failed: {exc}", file=sys.stderr)
+        return 3
+    write_netcdf_atomic(rec.to_dataset(sim), out)
+    st = sim.stats()
+    if not args.quiet:
+        print(f"[mpsflow] wrote {out}: {st['steps']} steps, {st['wall_time_s']:.1f} s, "
+              f"{st.get('particle_steps_per_s', 0) / 1e6:.2f} M particle-steps/s, "
+              f"PPE iterations mean {st['ppe_iterations_mean']:.1f}", file=sys.stderr)
+    return 0
+
+
+def _cmd_options(args):
+    print("run options (RunParams):")
+    for k, v in RunParams().to_dict().items():
+        print(f"  {k} = {v!r}")
+    print("scheme options (Scheme):")
+    for k, v in Scheme().to_dict().items():
+        print(f"  {k} = {v!r}")
+    return 0
+
+
+def make_parser():
+    p = _Parser(prog="mpsflow", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run one case and write its netCDF profile file")
+    s.error = p.error
+    s.add_argument("--case", required=True, choices=CASES)
+    s.add_argument("--angle", required=True, type=float, help="inclination in degrees")
+    s.add_argument("--spacing", required=True, type=float, help="particle spacing l0 in m")
+    s.add_argument("--t-end", type=float, default=None,
+                   help="simulated time in s (default 5 for poiseuille, 1.5 for falling_film)")
+    s.add_argument("--output-interval", type=float, default=None, help="profile interval in s")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="any run or scheme option (see `mpsflow options`); repeatable")
+    s.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    s.add_argument("--quiet", action="store_true", help="no progress messages")
+    s.add_argument("--out", required=True, help="output .nc file (written atomically)")
+    s.set_defaults(func=_cmd_simulate)
+    o = sub.add_parser("options", help="list every run and scheme option with its default")
+    o.set_defaults(func=_cmd_options)
+    return p
+
+
+def main(argv=None):
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"mpsflow: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

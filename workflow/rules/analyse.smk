@@ -1,0 +1,16 @@
+# Per-run comparison with the series solution (mpsflow.study.analyse_run).
+
+
+rule analyse:
+    input:
+        "results/runs/{case}/angle{angle}/dx{spacing}.nc",
+    output:
+        "results/analysis/{case}/angle{angle}/dx{spacing}.nc",
+    log:
+        "logs/analyse/{case}/angle{angle}/dx{spacing}.log",
+    benchmark:
+        "benchmarks/out/analyse/{case}/angle{angle}/dx{spacing}.tsv"
+    params:
+        analysis=analysis_params,
+    script:
+        "../scripts/analyse.py"

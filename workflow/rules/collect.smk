@@ -1,0 +1,35 @@
+# Stack the per-run analyses into results/summary.nc and write the tables.
+
+
+rule collect:
+    input:
+        all_analyses,
+    output:
+        "results/summary.nc",
+    log:
+        "logs/collect/summary.log",
+    benchmark:
+        "benchmarks/out/collect/summary.tsv"
+    params:
+        config=lambda w: json.dumps(config, sort_keys=True),
+    script:
+        "../scripts/collect.py"
+
+
+rule tables:
+    input:
+        "results/summary.nc",
+    output:
+        report(
+            TABLES,
+            caption="../report/tables.rst",
+            category="Tables",
+        ),
+    log:
+        "logs/tables/tables.log",
+    benchmark:
+        "benchmarks/out/tables/tables.tsv"
+    params:
+        outdir="results/tables",
+    script:
+        "../scripts/tables.py"

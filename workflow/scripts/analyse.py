@@ -1,0 +1,18 @@
+"""Snakemake script: one run file -> its analysis file (numerics in mpsflow.study)."""
+import sys
+from pathlib import Path
+
+import xarray as xr
+
+sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
+from _log import redirect  # noqa: E402
+
+from mpsflow import io  # noqa: E402
+from mpsflow.study import analyse_run  # noqa: E402
+
+redirect(snakemake)  # noqa: F821
+with xr.open_dataset(snakemake.input[0]) as run:  # noqa: F821
+    run.load()
+ds = analyse_run(run, **snakemake.params.analysis)  # noqa: F821
+io.write_netcdf_atomic(ds, snakemake.output[0])  # noqa: F821
+print(f"error_pct={ds['error_pct'].values} delta_nu={ds['delta_nu'].values}")

@@ -1,0 +1,21 @@
+"""Snakemake script: every analysis file -> results/summary.nc (numerics in mpsflow.study)."""
+import json
+import sys
+from pathlib import Path
+
+import xarray as xr
+
+sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
+from _log import redirect  # noqa: E402
+
+from mpsflow import io  # noqa: E402
+from mpsflow.study import collect  # noqa: E402
+
+redirect(snakemake)  # noqa: F821
+analyses = []
+for path in snakemake.input:  # noqa: F821
+    with xr.open_dataset(path) as ds:
+        analyses.append(ds.load())
+summary = collect(analyses, config=json.loads(snakemake.params.config))  # noqa: F821
+io.write_netcdf_atomic(summary, snakemake.output[0])  # noqa: F821
+print(f"collected {len(analyses)} runs into {snakemake.output[0]}")  # noqa: F821

@@ -1,0 +1,17 @@
+"""Snakemake script: results/summary.nc -> the figures of one case (mpsflow.plots)."""
+import sys
+from pathlib import Path
+
+import xarray as xr
+
+sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
+from _log import redirect  # noqa: E402
+
+from mpsflow.plots import FIGURES  # noqa: E402
+
+redirect(snakemake)  # noqa: F821
+case = snakemake.wildcards.case  # noqa: F821
+with xr.open_dataset(snakemake.input[0]) as summary:  # noqa: F821
+    summary.load()
+for name, plot in FIGURES.items():
+    print(plot(summary, case, getattr(snakemake.output, name)))  # noqa: F821
