@@ -13,8 +13,9 @@ compressibility (1/Pa): with it the closed channel's system is non-singular.  Th
 
 The matrix is symmetric positive definite; it is assembled as CSR arrays in numba (each row owned
 by one particle) and solved by a Jacobi-preconditioned conjugate gradient in numba, warm-started
-from the previous pressure, with reductions in a fixed block order (same result on any number of
-threads).
+from the previous pressure.  The solver kernels are serial (same result on any number of threads;
+at these sizes a parallel launch costs more than it saves), and ``linsolve.py`` adds an algebraic
+multigrid preconditioner.
 """
 from __future__ import annotations
 
@@ -23,8 +24,6 @@ from numba import njit, prange
 
 from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
-
-_BLOCK = 2048
 
 
 @njit(cache=True)
@@ -92,12 +91,16 @@ def assemble_ppe(x, y, kind, row, nrow, start, nbr, re, Lx, coef, diag_extra):
 
 
 @njit(cache=True, parallel=True)
-def assemble_viscous(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode, wall_mode,
-                     l0, nu, dt):
-    """CSR matrix of implicit viscosity, (1 - dt nu <lap>) u = u^n + dt F, on fluid particles.
+def viscous_operator(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode, wall_mode,
+                     l0):
+    """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
 
-    Rows are fluid particles in index order.  Wall/dummy neighbours ('zero': u = 0; 'mirror':
-    u_j = -(h_j/h_i) u_i) only add to the diagonal, so the matrix stays symmetric positive definite.
+        <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
+
+    with a = coef * w_ij over fluid neighbours (Eq. 6, or the higher-order weight) and the wall and
+    dummy neighbours folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
+    Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
+    per step and reused by every viscous sub-step (positions do not move between them).
     """
     n = x.shape[0]
     row = np.full(n, -1, dtype=np.int64)
@@ -106,12 +109,14 @@ def assemble_viscous(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mo
         if kind[i] == FLUID:
             row[i] = m
             m += 1
+    fidx = np.empty(m, dtype=np.int64)
+    for i in range(n):
+        if row[i] >= 0:
+            fidx[row[i]] = i
     rowlen = np.zeros(m + 1, dtype=np.int64)
-    for i in prange(n):
-        ri = row[i]
-        if ri < 0:
-            continue
-        c = 1
+    for r in prange(m):
+        i = fidx[r]
+        c = 0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             if row[j] < 0:
@@ -120,71 +125,97 @@ def assemble_viscous(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mo
             dy = y[j] - y[i]
             if dx * dx + dy * dy < re * re:
                 c += 1
-        rowlen[ri + 1] = c
+        rowlen[r + 1] = c
     for r in range(m):
         rowlen[r + 1] += rowlen[r]
     indices = np.empty(rowlen[m], dtype=np.int64)
-    data = np.empty(rowlen[m], dtype=np.float64)
-    s = dt * nu * coef
-    for i in prange(n):
-        ri = row[i]
-        if ri < 0:
-            continue
-        p = rowlen[ri]
-        q = p + 1
-        diag = 1.0
+    a = np.empty(rowlen[m], dtype=np.float64)
+    diag = np.empty(m, dtype=np.float64)
+    for r in prange(m):
+        i = fidx[r]
+        q = rowlen[r]
+        d = 0.0
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             dx = periodic_dx(x[j] - x[i], Lx)
             dy = y[j] - y[i]
-            r = np.sqrt(dx * dx + dy * dy)
-            if r >= re:
+            rr = np.sqrt(dx * dx + dy * dy)
+            if rr >= re:
                 continue
-            w = (re / r - 1.0) if lap_mode == 0 else weight_hl(r, re)
+            w = coef * ((re / rr - 1.0) if lap_mode == 0 else weight_hl(rr, re))
+            d += w
             if kind[j] == FLUID:
-                diag += s * w
                 indices[q] = row[j]
-                data[q] = -s * w
+                a[q] = w
                 q += 1
-            else:
-                factor = 1.0
-                if wall_mode == 1:
-                    hj = (plane[j] - y[j]) * normal[j]
-                    hi = (y[i] - plane[j]) * normal[j]
-                    if hi < 0.5 * l0:
-                        hi = 0.5 * l0
-                    if hj < 0.0:
-                        hj = 0.0
-                    factor += hj / hi
-                diag += s * w * factor
-        indices[p] = ri
-        data[p] = diag
-    return row, m, rowlen, indices, data
+            elif wall_mode == 1:
+                hj = (plane[j] - y[j]) * normal[j]
+                hi = (y[i] - plane[j]) * normal[j]
+                if hi < 0.5 * l0:
+                    hi = 0.5 * l0
+                if hj < 0.0:
+                    hj = 0.0
+                d += w * hj / hi
+        diag[r] = d
+    return fidx, rowlen, indices, a, diag
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
+def explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, nu, dts, nsub, fx, fy):
+    """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place)."""
+    m = uf.shape[0]
+    un = np.empty(m)
+    vn = np.empty(m)
+    for _ in range(nsub):
+        for r in range(m):
+            su = 0.0
+            sv = 0.0
+            for k in range(indptr[r], indptr[r + 1]):
+                c = indices[k]
+                su += a[k] * uf[c]
+                sv += a[k] * vf[c]
+            un[r] = uf[r] + dts * (nu * (su - diag[r] * uf[r]) + fx)
+            vn[r] = vf[r] + dts * (nu * (sv - diag[r] * vf[r]) + fy)
+        uf[:] = un
+        vf[:] = vn
+
+
+@njit(cache=True)
+def implicit_viscous_matrix(indptr, indices, a, diag, s):
+    """CSR (diagonal first) of I - s <lap>, s = nu dt: symmetric positive definite."""
+    m = diag.shape[0]
+    ip = np.empty(m + 1, dtype=np.int64)
+    ip[0] = 0
+    for r in range(m):
+        ip[r + 1] = ip[r] + 1 + indptr[r + 1] - indptr[r]
+    ind = np.empty(ip[m], dtype=np.int64)
+    dat = np.empty(ip[m], dtype=np.float64)
+    for r in range(m):
+        p = ip[r]
+        ind[p] = r
+        dat[p] = 1.0 + s * diag[r]
+        for k in range(indptr[r], indptr[r + 1]):
+            p += 1
+            ind[p] = indices[k]
+            dat[p] = -s * a[k]
+    return ip, ind, dat
+
+
+@njit(cache=True)
 def _spmv(indptr, indices, data, xv, out):
-    for r in prange(indptr.shape[0] - 1):
+    for r in range(indptr.shape[0] - 1):
         s = 0.0
         for k in range(indptr[r], indptr[r + 1]):
             s += data[k] * xv[indices[k]]
         out[r] = s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _dot(a, b):
-    n = a.shape[0]
-    nb = (n + _BLOCK - 1) // _BLOCK
-    part = np.zeros(nb)
-    for blk in prange(nb):
-        s = 0.0
-        for k in range(blk * _BLOCK, min(n, (blk + 1) * _BLOCK)):
-            s += a[k] * b[k]
-        part[blk] = s
-    t = 0.0
-    for blk in range(nb):
-        t += part[blk]
-    return t
+    s = 0.0
+    for k in range(a.shape[0]):
+        s += a[k] * b[k]
+    return s
 
 
 @njit(cache=True)

@@ -111,7 +111,7 @@ VISCOSITIES = ("explicit", "implicit")
 SOURCES = ("pnd", "mixed")
 LAPLACIANS = ("original", "khayyer_gotoh")
 WALL_VELOCITIES = ("zero", "mirror")
-LINEAR_SOLVERS = ("cg",)
+PPE_SOLVERS = ("amg", "jacobi")
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,9 @@ class Scheme(_Options):
                          reference of the closed channel (no free surface): without it the PPE of a
                          closed periodic channel is singular
       clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage)
-      ppe_rtol, ppe_maxiter    preconditioned CG: relative residual tolerance and iteration cap
+      ppe_solver         CG preconditioned by 'amg' (Ruge-Stueben multigrid, reused across steps)
+                         or 'jacobi'
+      ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
     Free surface (§2.2.2, mixed criterion: both must hold)
       surface_beta_pnd   pnd < beta * n0 (paper 0.97)
       surface_beta_count neighbour count (Eq. 9 weight) < beta * N0 (paper 0.85)
@@ -162,6 +164,7 @@ class Scheme(_Options):
     mixed_pnd_weight: float = 0.01
     compressibility: float = 1e-8
     clip_negative_pressure: bool = True
+    ppe_solver: str = "amg"
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
     surface_beta_pnd: float = 0.97
@@ -172,7 +175,7 @@ class Scheme(_Options):
     courant: float = 0.2
     body_force_factor: float = 0.25
     dt_max: float = 1e-4
-    diffusion_factor: float = 0.1
+    diffusion_factor: float = 0.2
     skin: float = 0.3
 
     def __post_init__(self):
@@ -185,6 +188,7 @@ class Scheme(_Options):
         _in_range("relaxation", self.relaxation, 0.0, 1.0, hi_open=False)
         _in_range("mixed_pnd_weight", self.mixed_pnd_weight, 0.0, 1.0, lo_open=False, hi_open=False)
         _positive("compressibility", self.compressibility, allow_zero=True)
+        _choices("ppe_solver", self.ppe_solver, PPE_SOLVERS)
         _in_range("ppe_rtol", self.ppe_rtol, 0.0, 1.0)
         if self.ppe_maxiter < 1:
             raise ConfigError(f"ppe_maxiter={self.ppe_maxiter!r} must be >= 1")

@@ -24,6 +24,7 @@ from numba import njit, prange
 from . import boundaries, operators, pressure
 from .cases import Layout, build
 from .kernels import DUMMY, FLUID, LatticeConstants
+from .linsolve import AMGSolver
 from .neighbours import neighbour_list
 from .scheme import RunParams, Scheme
 
@@ -39,20 +40,6 @@ _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
           "output")
-
-
-@njit(cache=True, parallel=True)
-def _explicit_viscous(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode,
-                      wall_mode, l0, nu, dts, nsub, fx, fy, lu, lv):
-    """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F at fixed positions."""
-    n = x.shape[0]
-    for _ in range(nsub):
-        operators.laplacian_velocity(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, coef,
-                                     lap_mode, wall_mode, l0, lu, lv)
-        for i in prange(n):
-            if kind[i] == FLUID:
-                u[i] += dts * (nu * lu[i] + fx)
-                v[i] += dts * (nu * lv[i] + fy)
 
 
 @njit(cache=True, parallel=True)
@@ -145,6 +132,7 @@ class Simulation:
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
         self._xref = None
+        self._amg = AMGSolver()
         self._rebuild()
 
     # -- neighbour list -------------------------------------------------------------------------
@@ -195,12 +183,7 @@ class Simulation:
         args_nb = (self.start, self.nbr, self.re, self.Lx)
 
         t0 = _time.perf_counter()
-        if s.viscosity == "explicit":
-            _explicit_viscous(x, y, u, v, kind, self.plane, self.normal, *args_nb, self.lap_coef,
-                              self.lap_mode, self.wall_mode, self.l0, prm.nu, dt / nsub, nsub,
-                              self.fx, self.fy, b["lu"], b["lv"])
-        else:
-            self._implicit_viscous(dt)
+        self._viscous(dt, nsub)
         _move(x, y, u, v, kind, dt)
         if s.collision:
             operators.collision(x, y, u, v, kind, self.start, self.nbr, self.Lx,
@@ -228,7 +211,11 @@ class Simulation:
         T["ppe_assembly"] += t3 - t2
 
         sol = pressure.gather_rows(self.p, row, nrow)
-        it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+        if s.ppe_solver == "amg":
+            it, res = self._amg.solve(row, indptr, indices, data, rhs, sol, s.ppe_rtol,
+                                      s.ppe_maxiter)
+        else:
+            it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         if not (res <= s.ppe_rtol) and nrow > 0:
             raise SimulationError(
                 f"step {self.step_count + 1} (t = {self.time + dt:.6g} s): the pressure Poisson "
@@ -248,24 +235,28 @@ class Simulation:
         self._check(dt)
         T["correction"] += _time.perf_counter() - t4
 
-    def _implicit_viscous(self, dt):
+    def _viscous(self, dt, nsub):
+        """Explicit stage: viscosity and body force on the fluid velocities (positions fixed)."""
         s, prm = self.scheme, self.params
-        row, m, indptr, indices, data = pressure.assemble_viscous(
+        fidx, indptr, indices, a, diag = pressure.viscous_operator(
             self.x, self.y, self.kind, self.plane, self.normal, self.start, self.nbr, self.re,
-            self.Lx, self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt)
-        fl = row >= 0
-        order = np.argsort(row[fl], kind="stable")
-        idx = np.nonzero(fl)[0][order]
-        for comp, f in ((self.u, self.fx), (self.v, self.fy)):
-            rhs = comp[idx] + dt * f
-            sol = comp[idx].copy()
-            it, res = pressure.pcg(indptr, indices, data, rhs, sol, 1e-12, 500)
-            if not res <= 1e-10:
-                raise SimulationError(
-                    f"step {self.step_count + 1}: implicit viscosity solve did not converge "
-                    f"(relative residual {res:.3e} after {it} iterations)")
-            comp[idx] = sol
-            self.visc_iters.append(it)
+            self.Lx, self.lap_coef, self.lap_mode, self.wall_mode, self.l0)
+        uf, vf = self.u[fidx], self.v[fidx]
+        if s.viscosity == "explicit":
+            pressure.explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, prm.nu,
+                                               dt / nsub, nsub, self.fx, self.fy)
+        else:
+            ip, ind, dat = pressure.implicit_viscous_matrix(indptr, indices, a, diag, prm.nu * dt)
+            for comp, f in ((uf, self.fx), (vf, self.fy)):
+                rhs = comp + dt * f
+                it, res = pressure.pcg(ip, ind, dat, rhs, comp, 1e-12, 1000)
+                if not res <= 1e-12:
+                    raise SimulationError(
+                        f"step {self.step_count + 1}: the implicit viscosity solve did not "
+                        f"converge (relative residual {res:.3e} after {it} iterations)")
+                self.visc_iters.append(it)
+        self.u[fidx] = uf
+        self.v[fidx] = vf
 
     def _check(self, dt):
         vmax = self.l0 / dt  # a fluid particle may not move more than l0 in one step
