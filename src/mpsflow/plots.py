@@ -77,13 +77,19 @@ def plot_profiles(summary: xr.Dataset, case: str, path) -> Path:
     for r, comp in enumerate(("snapshot", "mean")):
         for c, ang in enumerate(angles):
             ax = axes[r, c]
-            sa = s.sel(angle=ang, comparison=comp, method=None) if ang in s["angle"] else s.sel(angle=ang, method="nearest").sel(comparison=comp)
+            sa = s.sel(angle=ang, method="nearest").sel(comparison=comp)
             drawn = False
             for k, sp in enumerate(spacings):
                 v = sa["vx_sim"].sel(spacing=sp).values
                 if np.all(np.isnan(v)):
                     continue
-                ax.plot(v, eta, "-o", ms=2.5, color=cols[k], label=f"MPS, l0 = {_mm(sp)}")
+                ax.plot(v, eta, "-", lw=1, color=cols[k])
+                if "layer_vx_sim" in sa:
+                    ax.plot(sa["layer_vx_sim"].sel(spacing=sp).values,
+                            sa["layer_eta"].sel(spacing=sp).values, "o", ms=3, color=cols[k],
+                            label=f"MPS, l0 = {_mm(sp)} (layers)")
+                else:
+                    ax.plot([], [], "-", color=cols[k], label=f"MPS, l0 = {_mm(sp)}")
                 if not drawn:
                     ax.plot(sa["vx_exact"].sel(spacing=sp).values, eta, "k--", lw=1.5,
                             label="series solution")

@@ -77,6 +77,7 @@ _VAR_ATTRS = {
     "layer_vx_sim": ("m s-1", "simulated x-velocity of each fluid layer"),
     "layer_vx_exact": ("m s-1", "series-solution x-velocity at each fluid layer"),
     "layer_y": ("m", "height of each fluid layer used in the comparison"),
+    "layer_eta": ("1", "height y / L_eff of each fluid layer used in the comparison"),
     "convergence_order": ("1", "fitted order p of error_pct ~ C spacing^p over the spacings"),
     "t_compare": ("s", "comparison time"),
     "mean_window": ("s", "length of the averaging window ending at t_compare"),
@@ -108,6 +109,8 @@ def _set_attrs(ds: xr.Dataset) -> xr.Dataset:
     for name, (units, long_name) in coords.items():
         if name in ds.coords:
             ds[name].attrs.update(units=units, long_name=long_name)
+    if "layer" in ds.coords:
+        ds["layer"].attrs["long_name"] = "fluid layer index from the wall (0 = lowest; NaN-padded)"
     if "comparison" in ds.coords:
         ds["comparison"].attrs["long_name"] = (
             "snapshot: profile at t_compare; mean: profile averaged over [t_compare - mean_window, t_compare]"
@@ -361,6 +364,9 @@ def collect(
     out["delta_nu_at_bound"] = alloc((2,), dtype="i1", fill=-1)
     out["vx_sim"] = alloc((2, eta.size))
     out["vx_exact"] = alloc((2, eta.size))
+    n_layer = max(ds["y"].size for ds in analyses)
+    for v in ("layer_vx_sim", "layer_vx_exact", "layer_eta"):
+        out[v] = alloc((2, n_layer))
     for v in ("probe_vx_sim", "probe_vx_exact", "probe_y"):
         out[v] = alloc((times.size,))
     scal = ["t_compare", "mean_window"] + list(RUN_STATS)
@@ -376,6 +382,11 @@ def collect(
             out[v][p] = ds[v].sel(comparison=comp).values
         out["vx_sim"][p] = ds["vx_sim"].sel(comparison=comp).values
         out["vx_exact"][p] = ds["vx_exact"].sel(comparison=comp).values
+        ny = ds["y"].size
+        for v in ("layer_vx_sim", "layer_vx_exact"):
+            out[v][p + (slice(None), slice(0, ny))] = ds[v].sel(comparison=comp).values
+        out["layer_eta"][p + (slice(None), slice(0, ny))] = (
+            ds["layer_y"].sel(comparison=comp) / ds["L_eff"].sel(comparison=comp)).values
         ti = np.searchsorted(times, np.round(ds["time"].values, 9))
         for v in ("probe_vx_sim", "probe_vx_exact", "probe_y"):
             out[v][p + (ti,)] = ds[v].values
@@ -391,6 +402,8 @@ def collect(
             data[v] = (dims + ("comparison",), arr)
         elif v in ("vx_sim", "vx_exact"):
             data[v] = (dims + ("comparison", "eta"), arr)
+        elif v.startswith("layer_"):
+            data[v] = (dims + ("comparison", "layer"), arr)
         elif v.startswith("probe_"):
             data[v] = (dims + ("time",), arr)
         elif v in RUN_STATS and np.all(np.isnan(arr)):
@@ -398,7 +411,7 @@ def collect(
         else:
             data[v] = (dims, arr.astype(str) if arr.dtype == object else arr)
     coords = {d: np.array(levels[d]) for d in dims}
-    coords.update(comparison=comp, eta=eta, time=times)
+    coords.update(comparison=comp, eta=eta, time=times, layer=np.arange(n_layer))
     summary = xr.Dataset(data, coords=coords)
 
     if "spacing" in dims:

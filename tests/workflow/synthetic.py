@@ -1,22 +1,16 @@
-"""Synthetic run files of exactly the run-file contract, and a stand-in ``mpsflow simulate``.
+"""Synthetic run files of exactly the run-file contract (for tests without the solver).
 
 ``synthetic_run`` builds a dataset whose profiles are the series solution with a viscosity
 ``nu * (1 + damping)`` (so the expected delta_nu is known) plus optional seeded noise.
-Run as a script it mimics ``mpsflow simulate ... --out FILE`` so the Snakemake pipeline can be
-tested without the solver (``tests/workflow/bin/mpsflow`` calls it).
 """
 from __future__ import annotations
-
-import argparse
-import json
-import sys
 
 import numpy as np
 import xarray as xr
 
 from mpsflow import io
 from mpsflow.analytic import SOLUTIONS
-from mpsflow.scheme import RunParams, Scheme, split_options
+from mpsflow.scheme import RunParams, Scheme
 
 
 def synthetic_run(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output_interval=0.02,
@@ -68,31 +62,3 @@ def synthetic_run(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output
         ppe_iterations_mean=10.0, ppe_iterations_max=12, synthetic=1,
     )
     return ds
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="mpsflow")
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    s = sub.add_parser("simulate")
-    s.add_argument("--case", required=True)
-    s.add_argument("--angle", type=float, required=True)
-    s.add_argument("--spacing", type=float, required=True)
-    s.add_argument("--t-end", type=float, required=True)
-    s.add_argument("--output-interval", type=float, required=True)
-    s.add_argument("--set", action="append", default=[])
-    s.add_argument("--threads", type=int, default=1)
-    s.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
-    sets = dict(kv.split("=", 1) for kv in a.set)
-    run, scheme = split_options(sets)
-    run = {k: RunParams.from_dict({k: v}).to_dict()[k] for k, v in run.items()} if run else {}
-    scheme = Scheme.from_dict(scheme).to_dict()
-    ds = synthetic_run(a.case, a.angle, a.spacing, a.t_end, a.output_interval, damping=0.05,
-                       scheme=scheme, **run)
-    io.write_netcdf_atomic(ds, a.out)
-    print(json.dumps({"out": a.out, "sets": sets}))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,6 +6,8 @@ rule analyse:
         "results/runs/{case}/angle{angle}/dx{spacing}.nc",
     output:
         "results/analysis/{case}/angle{angle}/dx{spacing}.nc",
+    conda:
+        "../envs/mpsflow.yaml"
     log:
         "logs/analyse/{case}/angle{angle}/dx{spacing}.log",
     benchmark:

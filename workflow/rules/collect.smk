@@ -6,6 +6,8 @@ rule collect:
         all_analyses,
     output:
         "results/summary.nc",
+    conda:
+        "../envs/mpsflow.yaml"
     log:
         "logs/collect/summary.log",
     benchmark:
@@ -25,11 +27,13 @@ rule tables:
             caption="../report/tables.rst",
             category="Tables",
         ),
+    conda:
+        "../envs/mpsflow.yaml"
     log:
         "logs/tables/tables.log",
     benchmark:
         "benchmarks/out/tables/tables.tsv"
     params:
-        outdir="results/tables",
+        outdir=lambda w, output: os.path.dirname(output[0]),
     script:
         "../scripts/tables.py"

@@ -1,5 +1,6 @@
 # Helpers shared by the rules: configuration checks, path builders, per-run parameters.
 import json
+import os
 import shlex
 
 import jsonschema
@@ -59,7 +60,7 @@ def check_config(cfg):
             Scheme.from_dict({**cfg["scheme"], **opts})
         except ConfigError as err:
             problems.append(f"config key 'ablation.variants.{name}': {err}")
-    for case in cfg["cases"]:
+    for case in dict.fromkeys(cfg["cases"] + (cfg["ablation"]["cases"] if cfg["ablation"]["variants"] else [])):
         tm = cfg["timing"][case]
         te, tc, w, dt = tm["t_end"], tm["t_compare"], tm["mean_window"], tm["output_interval"]
         key = f"timing.{case}"
@@ -78,15 +79,14 @@ def check_config(cfg):
         problems.append(
             f"config key 'analysis.delta_nu_bounds': [{lo}, {hi}] must satisfy lo < 1 < hi"
         )
-    if not problems:
-        for case, angle, spacing, _ in all_runs(cfg):
-            try:
-                RunParams.from_dict(run_options(cfg, case, angle, spacing))
-            except ConfigError as err:
-                problems.append(
-                    f"config key 'spacings'/'angles'/'physics' ({case}, angle {fmt(angle)}, "
-                    f"spacing {fmt(spacing)}): {err}"
-                )
+    runs = all_runs(cfg) + [
+        (c, a, s, {"normal_gravity_scale": g}) for _, g, c, a, s in ablation_runs(cfg)
+    ]
+    for case, angle, spacing, extra in runs:
+        try:
+            RunParams.from_dict(run_options(cfg, case, angle, spacing, extra))
+        except ConfigError as err:
+            problems.append(f"config keys spacings / angles / physics: {err}")
     if problems:
         raise WorkflowError("invalid configuration:\n  " + "\n  ".join(dict.fromkeys(problems)))
 
@@ -124,6 +124,26 @@ TABLES = [f"results/tables/{v}.csv" for v in ("error_pct", "delta_nu", "delta_nu
 
 def all_analyses(wildcards=None):
     return [analysis_path(c, a, s) for c, a, s, _ in all_runs(config)]
+
+
+def ablation_runs(cfg):
+    """(variant, normal_gravity_scale, case, angle, spacing) of every ablation run."""
+    ab = cfg["ablation"]
+    return [(v, g, c, a, s) for v in ab["variants"] for g in ab["normal_gravity_scales"]
+            for c in ab["cases"] for a in ab["angles"] for s in ab["spacings"]]
+
+
+def ablation_path(kind, variant, ngs, case, angle, spacing):
+    return (f"results/ablation/{kind}/{variant}/ngs{fmt(ngs)}/{case}/angle{fmt(angle)}/"
+            f"dx{fmt(spacing)}.nc")
+
+
+def ablation_analyses(wildcards=None):
+    return [ablation_path("analysis", *r) for r in ablation_runs(config)]
+
+
+def ablation_targets():
+    return ["results/ablation.nc"] if config["ablation"]["variants"] else []
 
 
 def all_targets():

@@ -14,6 +14,8 @@ rule figures:
             )
             for name in FIGURES
         },
+    conda:
+        "../envs/mpsflow.yaml"
     log:
         "logs/figures/{case}.log",
     benchmark:

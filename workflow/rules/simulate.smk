@@ -5,6 +5,8 @@
 rule simulate:
     output:
         "results/runs/{case}/angle{angle}/dx{spacing}.nc",
+    conda:
+        "../envs/mpsflow.yaml"
     log:
         "logs/simulate/{case}/angle{angle}/dx{spacing}.log",
     benchmark:

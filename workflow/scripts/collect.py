@@ -16,6 +16,7 @@ analyses = []
 for path in snakemake.input:  # noqa: F821
     with xr.open_dataset(path) as ds:
         analyses.append(ds.load())
-summary = collect(analyses, config=json.loads(snakemake.params.config))  # noqa: F821
+dims = snakemake.params.get("dims", ["case", "angle", "spacing"])  # noqa: F821
+summary = collect(analyses, dims=dims, config=json.loads(snakemake.params.config))  # noqa: F821
 io.write_netcdf_atomic(summary, snakemake.output[0])  # noqa: F821
 print(f"collected {len(analyses)} runs into {snakemake.output[0]}")  # noqa: F821

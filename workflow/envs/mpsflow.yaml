@@ -1,0 +1,19 @@
+# Software of every rule (used with `snakemake --sdm conda`; the default run uses the
+# environment of the README's set-up, where mpsflow is pip-installed).
+channels:
+  - conda-forge
+  - nodefaults
+dependencies:
+  - python=3.11
+  - numpy>=1.26
+  - scipy>=1.11
+  - numba>=0.59
+  - xarray>=2024.1
+  - netcdf4>=1.6
+  - pandas>=2.0
+  - matplotlib>=3.8
+  - pyyaml>=6
+  - jsonschema>=4
+  - pip
+  - pip:
+      - -e ../..
