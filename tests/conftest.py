@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+
+from mpsflow.kernels import FLUID, LatticeConstants
+from mpsflow.neighbours import neighbour_list
+
+
+class Lattice:
+    """A square lattice periodic in x, ny rows; interior rows are >= 3 rows from the y-edges."""
+
+    def __init__(self, nx=12, ny=12, l0=1e-3, re_factor=2.1, jitter=0.0, seed=1):
+        self.l0 = l0
+        self.Lx = nx * l0
+        gx, gy = np.meshgrid((np.arange(nx) + 0.5) * l0, np.arange(ny) * l0, indexing="xy")
+        self.x = gx.ravel().copy()
+        self.y = gy.ravel().copy()
+        if jitter:
+            rng = np.random.default_rng(seed)
+            self.x = np.mod(self.x + rng.uniform(-jitter, jitter, self.x.size) * l0, self.Lx)
+            self.y = self.y + rng.uniform(-jitter, jitter, self.y.size) * l0
+        self.kind = np.full(self.x.size, FLUID, dtype=np.int8)
+        self.lc = LatticeConstants(l0, re_factor)
+        self.re = self.lc.re
+        self.start, self.nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, -3 * l0,
+                                                 (ny + 2) * l0, self.re)
+        row = np.rint(gy.ravel() / l0)
+        self.interior = (row >= 3) & (row <= ny - 4)
+
+
+@pytest.fixture
+def lattice():
+    return Lattice()
+
+
+@pytest.fixture
+def jittered():
+    return Lattice(jitter=0.1)

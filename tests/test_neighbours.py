@@ -1,0 +1,39 @@
+import numpy as np
+import pytest
+
+from mpsflow.kernels import DUMMY, FLUID
+from mpsflow.neighbours import brute_force_pairs, neighbour_list
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_verlet_list_equals_brute_force_across_periodic_boundary(seed):
+    rng = np.random.default_rng(seed)
+    Lx, n = 0.012, 600
+    x = rng.uniform(0, Lx, n)
+    y = rng.uniform(-0.002, 0.01, n)
+    # put some particles right at both periodic edges
+    x[:20] = rng.uniform(0, 1e-4, 20)
+    x[20:40] = Lx - rng.uniform(1e-9, 1e-4, 20)
+    kind = np.full(n, FLUID, dtype=np.int8)
+    cutoff = 2.4e-3
+    start, nbr, order = neighbour_list(x, y, kind, Lx, -0.003, 0.011, cutoff)
+    got = {(i, int(j)) for i in range(n) for j in nbr[start[i]:start[i + 1]]}
+    ref = brute_force_pairs(x, y, Lx, cutoff)
+    assert got == ref
+    assert any(abs(x[i] - x[j]) > Lx / 2 for i, j in ref), "test must cover wrapped pairs"
+    assert sorted(order.tolist()) == list(range(n))
+
+
+def test_dummy_rows_are_empty_but_dummies_are_neighbours():
+    x = np.array([0.5e-3, 0.5e-3, 1.5e-3, 3.5e-3, 5.5e-3])
+    y = np.array([0.0, -1e-3, 0.0, 0.0, 0.0])
+    kind = np.array([FLUID, DUMMY, FLUID, FLUID, FLUID], dtype=np.int8)
+    start, nbr, _ = neighbour_list(x, y, kind, 8e-3, -3e-3, 3e-3, 2.1e-3)
+    assert start[2] - start[1] == 0
+    assert 1 in nbr[start[0]:start[1]]
+
+
+def test_too_short_periodic_box_is_refused():
+    x = np.array([0.0]); y = np.array([0.0]); kind = np.zeros(1, dtype=np.int8)
+    with pytest.raises(ValueError, match="periodic_length"):
+        neighbour_list(x, y, kind, 5e-3, -1e-3, 1e-3, 2.1e-3)

@@ -1,0 +1,112 @@
+"""Operators on a lattice and on disordered particles, with explicit tolerances."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from mpsflow import operators, pressure
+from mpsflow.kernels import FLUID, WALL
+
+
+def test_pnd_equals_n0_in_lattice_interior(lattice):
+    L = lattice
+    pnd = np.zeros(L.x.size); count = np.zeros(L.x.size)
+    operators.particle_number_density(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx, pnd, count)
+    np.testing.assert_allclose(pnd[L.interior], L.lc.n0, rtol=1e-12)
+    assert np.all(count[L.interior] == L.lc.count0)
+    assert np.all(pnd[~L.interior] < L.lc.n0 + 1e-12)
+
+
+@pytest.mark.parametrize("mode", [operators.GRAD_PAPER, operators.GRAD_PMIN,
+                                  operators.GRAD_CORRECTED])
+def test_gradient_of_linear_field_on_lattice(lattice, mode):
+    L = lattice
+    a, b = 3.0, -2.0
+    phi = a * L.x + b * L.y + 7.0
+    # the linear field must be continuous across the periodic boundary: use y only for x-part
+    phi = b * L.y + 7.0
+    gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
+    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0, mode,
+                       gx, gy)
+    if mode == operators.GRAD_PMIN:
+        # P_j - P_min adds a repulsive term; on a perfect lattice it cancels by symmetry
+        np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
+    else:
+        np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
+    np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-10 * abs(b))
+
+
+def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
+    L = jittered
+    phi = 5.0 * L.y - 1.0
+    gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
+    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0,
+                       operators.GRAD_CORRECTED, gx, gy)
+    np.testing.assert_allclose(gy[L.interior], 5.0, rtol=1e-10)
+    np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-9)
+    # ... while Eq. 5 as printed is not (this is what makes the corrected gradient worth having)
+    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0,
+                       operators.GRAD_PAPER, gx, gy)
+    assert np.abs(gy[L.interior] - 5.0).max() > 0.05
+
+
+@pytest.mark.parametrize("mode", [operators.LAP_ORIGINAL, operators.LAP_HL])
+def test_laplacian_of_quadratic_field_on_lattice(lattice, mode):
+    L = lattice
+    phi = 2.5 * L.y**2 + 0.3 * L.y
+    out = np.zeros(L.x.size)
+    coef = L.lc.laplacian_coef if mode == operators.LAP_ORIGINAL else L.lc.hl_coef
+    operators.laplacian_scalar(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, coef, mode, out)
+    np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-10)
+
+
+def test_divergence_of_linear_velocity_on_lattice(lattice):
+    L = lattice
+    u = np.zeros(L.x.size)
+    v = 4.0 * L.y
+    out = np.zeros(L.x.size)
+    operators.divergence(L.x, L.y, u, v, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0, out)
+    np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
+
+
+@pytest.mark.parametrize("wall_mode", [operators.WALLV_ZERO, operators.WALLV_MIRROR])
+def test_viscous_operator_matches_direct_laplacian(wall_mode):
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1, seed=3),
+                     Scheme(wall_velocity="mirror" if wall_mode else "zero"))
+    rng = np.random.default_rng(0)
+    fl = sim.kind == FLUID
+    sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
+    lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
+    operators.laplacian_velocity(sim.x, sim.y, sim.u, sim.v, sim.kind, sim.plane, sim.normal,
+                                 sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef, sim.lap_mode,
+                                 wall_mode, sim.l0, lu, lv)
+    fidx, ip, ind, a, d = pressure.viscous_operator(
+        sim.x, sim.y, sim.kind, sim.plane, sim.normal, sim.start, sim.nbr, sim.re, sim.Lx,
+        sim.lap_coef, sim.lap_mode, wall_mode, sim.l0)
+    A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
+    for comp, ref in ((sim.u, lu), (sim.v, lv)):
+        got = A @ comp[fidx] - d * comp[fidx]
+        np.testing.assert_allclose(got, ref[fidx], rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_mirror_wall_velocity_makes_linear_shear_exact():
+    """With the antisymmetric (Morris) wall image, the Laplacian of u = a y vanishes next to the
+    wall, as it should; with u_wall = 0 (the paper) it does not."""
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    out = {}
+    for mode in ("zero", "mirror"):
+        sim = Simulation(RunParams(case="falling_film", spacing=1e-3), Scheme(wall_velocity=mode))
+        fl = sim.kind == FLUID
+        sim.u[fl] = 2.0 * sim.y[fl]
+        lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
+        operators.laplacian_velocity(sim.x, sim.y, sim.u, sim.v, sim.kind, sim.plane, sim.normal,
+                                     sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef,
+                                     sim.lap_mode, sim.wall_mode, sim.l0, lu, lv)
+        first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
+        out[mode] = np.abs(lu[first]).max()
+    assert out["mirror"] < 1e-9 * 2.0 / 1e-3
+    assert out["zero"] > 1.0

@@ -1,0 +1,77 @@
+"""Whole-solver checks: rest states, conservation, and the analytic Poiseuille flow."""
+import numpy as np
+import pytest
+
+from mpsflow.analytic import poiseuille
+from mpsflow.kernels import FLUID
+from mpsflow.scheme import RunParams, Scheme
+from mpsflow.solver import Simulation
+
+
+def test_water_column_at_rest_is_hydrostatic():
+    """A film with no driving force (F_x = 0) stays at rest, P = rho g h to 5 % of rho g H.
+
+    h is measured from the free surface half a spacing above the top layer (cases.py)."""
+    prm = RunParams(case="falling_film", angle=1.0, spacing=1e-3, t_end=0.3, output_interval=0.1)
+    sim = Simulation(prm, Scheme())
+    sim.fx = 0.0
+    sim.run()
+    fl = sim.kind == FLUID
+    g_n = -sim.fy
+    surface = sim.y[fl].max() + 0.5 * sim.l0
+    p_exact = prm.rho * g_n * (surface - sim.y[fl])
+    scale = prm.rho * g_n * surface
+    assert np.abs(sim.p[fl] - p_exact).max() <= 0.05 * scale
+    assert abs(np.mean(sim.p[fl] - p_exact)) <= 0.01 * scale
+    assert np.abs(sim.u[fl]).max() < 1e-6 and np.abs(sim.v[fl]).max() < 1e-6
+    # particles keep their layers; the column settles by ~0.02 l0 at the top (PND compression)
+    assert np.abs(sim.y[fl] - np.rint(sim.y[fl] / sim.l0) * sim.l0).max() < 0.05 * sim.l0
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
+def test_no_particle_lost_or_created(case):
+    prm = RunParams(case=case, angle=15.0, spacing=1e-3, t_end=0.2, output_interval=0.1)
+    sim = Simulation(prm, Scheme())
+    ids0 = np.sort(sim.ids[sim.kind == FLUID])
+    rec = sim.run()
+    assert np.array_equal(np.sort(sim.ids[sim.kind == FLUID]), ids0)
+    ds = rec.to_dataset(sim)
+    assert np.all(ds["count"].sum("y") == ids0.size)
+
+
+@pytest.mark.parametrize("spacing", [1e-3, 5e-4])
+def test_poiseuille_without_normal_gravity_matches_series(spacing):
+    """Paper §5: without gravity across the flow there is no damping; the solver must then
+    reproduce Eq. 10 (NRMSE <= 3 % of the maximum, issue 2), here at t = 0.3 s (steady: the
+    slowest mode decays as exp(-pi^2 nu t / L^2) = 1e-9)."""
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=spacing, normal_gravity_scale=0.0,
+                    t_end=0.3, output_interval=0.1)
+    sim = Simulation(prm, Scheme())
+    ds = sim.run().to_dataset(sim)
+    v = ds.vx.isel(time=-1).values
+    ve = poiseuille(ds.y.values, 0.3, prm.force[0], prm.nu, prm.L)
+    nrmse = np.sqrt(np.mean((v - ve) ** 2)) / ve.max()
+    assert nrmse <= 0.03
+
+
+def test_explicit_and_implicit_viscosity_agree_on_startup():
+    """Early start-up (t = 20 ms, the profile still developing) with both viscous stages."""
+    out = {}
+    for visc in ("explicit", "implicit"):
+        prm = RunParams(case="poiseuille", angle=15.0, spacing=1e-3, normal_gravity_scale=0.0,
+                        t_end=0.02, output_interval=0.01)
+        sim = Simulation(prm, Scheme(viscosity=visc))
+        out[visc] = sim.run().to_dataset(sim).vx.isel(time=-1).values
+    ve = poiseuille(np.arange(1, 12) * 1e-3, 0.02, RunParams(angle=15.0).force[0], 1e-3, 0.012)
+    for visc, v in out.items():
+        assert np.sqrt(np.mean((v - ve) ** 2)) / ve.max() < 0.03, visc
+    np.testing.assert_allclose(out["explicit"], out["implicit"], atol=0.02 * ve.max())
+
+
+def test_dt_control_hits_output_times_and_substeps():
+    prm = RunParams(case="poiseuille", spacing=2e-4, t_end=0.002, output_interval=0.001)
+    sim = Simulation(prm, Scheme(dt_max=3e-4))
+    dt, steps, nsub = sim.choose_dt(0.001)
+    assert steps * dt == pytest.approx(0.001, rel=1e-14)
+    assert dt <= 3e-4
+    assert dt / nsub <= 0.2 * (2e-4) ** 2 / 1e-3 * (1 + 1e-12)
