@@ -3,6 +3,7 @@ import pytest
 
 from mpsflow.kernels import FLUID, LatticeConstants
 from mpsflow.neighbours import neighbour_list
+from mpsflow.operators import active_pairs
 
 
 class Lattice:
@@ -23,6 +24,8 @@ class Lattice:
         self.re = self.lc.re
         self.start, self.nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, -3 * l0,
                                                  (ny + 2) * l0, self.re)
+        (self.ps, self.pe, self.pj, self.dx, self.dy, self.r, self.w,
+         self.f) = active_pairs(self.x, self.y, self.kind, self.start, self.nbr, self.re, self.Lx)
         row = np.rint(gy.ravel() / l0)
         self.interior = (row >= 3) & (row <= ny - 4)
 

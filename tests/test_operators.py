@@ -10,7 +10,7 @@ from mpsflow.kernels import FLUID, WALL
 def test_pnd_equals_n0_in_lattice_interior(lattice):
     L = lattice
     pnd = np.zeros(L.x.size); count = np.zeros(L.x.size)
-    operators.particle_number_density(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx, pnd, count)
+    operators.particle_number_density(L.ps, L.pe, L.w, L.kind, pnd, count)
     np.testing.assert_allclose(pnd[L.interior], L.lc.n0, rtol=1e-12)
     assert np.all(count[L.interior] == L.lc.count0)
     assert np.all(pnd[~L.interior] < L.lc.n0 + 1e-12)
@@ -20,18 +20,13 @@ def test_pnd_equals_n0_in_lattice_interior(lattice):
                                   operators.GRAD_CORRECTED])
 def test_gradient_of_linear_field_on_lattice(lattice, mode):
     L = lattice
-    a, b = 3.0, -2.0
-    phi = a * L.x + b * L.y + 7.0
-    # the linear field must be continuous across the periodic boundary: use y only for x-part
-    phi = b * L.y + 7.0
+    b = -2.0
+    phi = b * L.y + 7.0  # linear in y (a linear x-part would jump at the periodic boundary)
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0, mode,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0, mode,
                        gx, gy)
-    if mode == operators.GRAD_PMIN:
-        # P_j - P_min adds a repulsive term; on a perfect lattice it cancels by symmetry
-        np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
-    else:
-        np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
+    # for 'pmin' the P_i - P_min term multiplies sum r_ij w / r^2, which vanishes on the lattice
+    np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
     np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-10 * abs(b))
 
 
@@ -39,12 +34,12 @@ def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
     L = jittered
     phi = 5.0 * L.y - 1.0
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
                        operators.GRAD_CORRECTED, gx, gy)
     np.testing.assert_allclose(gy[L.interior], 5.0, rtol=1e-10)
     np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-9)
     # ... while Eq. 5 as printed is not (this is what makes the corrected gradient worth having)
-    operators.gradient(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
                        operators.GRAD_PAPER, gx, gy)
     assert np.abs(gy[L.interior] - 5.0).max() > 0.05
 
@@ -55,7 +50,7 @@ def test_laplacian_of_quadratic_field_on_lattice(lattice, mode):
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
     coef = L.lc.laplacian_coef if mode == operators.LAP_ORIGINAL else L.lc.hl_coef
-    operators.laplacian_scalar(L.x, L.y, phi, L.kind, L.start, L.nbr, L.re, L.Lx, coef, mode, out)
+    operators.laplacian_scalar(L.ps, L.pe, L.pj, L.r, L.w, phi, L.kind, L.re, coef, mode, out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-10)
 
 
@@ -64,7 +59,7 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
     u = np.zeros(L.x.size)
     v = 4.0 * L.y
     out = np.zeros(L.x.size)
-    operators.divergence(L.x, L.y, u, v, L.kind, L.start, L.nbr, L.re, L.Lx, 2.0 / L.lc.n0, out)
+    operators.divergence(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, u, v, 2.0 / L.lc.n0, out)
     np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
 
 
@@ -79,12 +74,14 @@ def test_viscous_operator_matches_direct_laplacian(wall_mode):
     fl = sim.kind == FLUID
     sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
     lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-    operators.laplacian_velocity(sim.x, sim.y, sim.u, sim.v, sim.kind, sim.plane, sim.normal,
-                                 sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef, sim.lap_mode,
-                                 wall_mode, sim.l0, lu, lv)
+    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    operators.laplacian_velocity(ps, pe, pj, r, w, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+                                 sim.normal, sim.re, sim.lap_coef, sim.lap_mode, wall_mode,
+                                 sim.l0, lu, lv)
     fidx, ip, ind, a, d = pressure.viscous_operator(
-        sim.x, sim.y, sim.kind, sim.plane, sim.normal, sim.start, sim.nbr, sim.re, sim.Lx,
-        sim.lap_coef, sim.lap_mode, wall_mode, sim.l0)
+        ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal, sim.re, sim.lap_coef,
+        sim.lap_mode, wall_mode, sim.l0)
     A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
     for comp, ref in ((sim.u, lu), (sim.v, lv)):
         got = A @ comp[fidx] - d * comp[fidx]
@@ -103,9 +100,11 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
         fl = sim.kind == FLUID
         sim.u[fl] = 2.0 * sim.y[fl]
         lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-        operators.laplacian_velocity(sim.x, sim.y, sim.u, sim.v, sim.kind, sim.plane, sim.normal,
-                                     sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef,
-                                     sim.lap_mode, sim.wall_mode, sim.l0, lu, lv)
+        ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                           sim.nbr, sim.re, sim.Lx)
+        operators.laplacian_velocity(ps, pe, pj, r, w, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+                                     sim.normal, sim.re, sim.lap_coef, sim.lap_mode,
+                                     sim.wall_mode, sim.l0, lu, lv)
         first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
         out[mode] = np.abs(lu[first]).max()
     assert out["mirror"] < 1e-9 * 2.0 / 1e-3

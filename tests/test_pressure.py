@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from mpsflow import pressure
+from mpsflow import operators, pressure
 from mpsflow.kernels import FLUID
 from mpsflow.linsolve import AMGSolver
 from mpsflow.scheme import RunParams, Scheme
@@ -15,8 +15,10 @@ def _system(case="falling_film", spacing=5e-4, perturbation=0.1):
     dt = 1e-4
     sim.step(dt)
     row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
-    ip, ind, dat = pressure.assemble_ppe(sim.x, sim.y, sim.kind, row, nrow, sim.start, sim.nbr,
-                                         sim.re, sim.Lx, sim.lc.laplacian_coef,
+    ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow,
+                                         sim.lc.laplacian_coef,
                                          sim.scheme.compressibility * 1000 / dt**2)
     rhs = pressure.ppe_source(sim.pnd, np.zeros(sim.x.size), row, nrow, sim.lc.n0, dt, 1000.0,
                               0.2, False, 0.0)
@@ -65,9 +67,11 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
 
 def test_implicit_viscous_matrix_is_spd():
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1), Scheme())
+    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
     fidx, ip, ind, a, d = pressure.viscous_operator(
-        sim.x, sim.y, sim.kind, sim.plane, sim.normal, sim.start, sim.nbr, sim.re, sim.Lx,
-        sim.lap_coef, sim.lap_mode, sim.wall_mode, sim.l0)
+        ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal, sim.re, sim.lap_coef,
+        sim.lap_mode, sim.wall_mode, sim.l0)
     mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, 1e-3 * 1e-3)
     M = sp.csr_matrix((mdat, mind, mip), shape=(fidx.size,) * 2).toarray()
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-12 * abs(M).max())

@@ -1,17 +1,20 @@
 """Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``.
 
-User errors (bad option, unknown key, impossible value) exit with status 2 and one message that
-names the key, the value and what is allowed, before any compute and without writing a file.  A
-run that fails a health check exits with status 3, names the step and the reason, and writes no
-result file.
+User errors (bad option, unknown key, impossible value, an --out that cannot be written) exit with
+status 2 and one message that names the key, the value and what is allowed, before any compute and
+without writing a file or creating a directory.  A run that fails a health check exits with status
+3, names the step and the reason, and writes no result file.  A failure while writing the result
+exits with status 1 (the atomic writer leaves no file at --out); an interrupt (Ctrl-C) with 130.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from pathlib import Path
 
-from .scheme import CASES, ConfigError, RunParams, Scheme, split_options
+from .scheme import CASES, ConfigError, RunParams, Scheme, check_compatible, split_options
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,8 +31,39 @@ def _parse_sets(pairs):
         key = key.strip()
         if not key:
             raise ConfigError(f"--set {item!r}: empty key")
-        values[key] = val.strip()
+        val = val.strip()
+        if key in values and values[key] != val:
+            raise ConfigError(
+                f"--set {key} is given twice with different values ({values[key]!r} and "
+                f"{val!r}); give each key at most once")
+        values[key] = val
     return values
+
+
+def check_out(raw: str) -> Path:
+    """Validate --out before any compute, creating nothing: a .nc file name whose directory
+    exists or can be created, and is writable (probed with a temporary file that is removed)."""
+    out = Path(raw)
+    if out.suffix != ".nc":
+        raise ConfigError(f"--out={raw!r} must name a .nc file (e.g. run.nc)")
+    try:
+        if out.is_dir():
+            raise ConfigError(f"--out={raw!r} is an existing directory; it must name a .nc file")
+        anc = out.absolute().parent
+        while not anc.exists():
+            anc = anc.parent
+        if not anc.is_dir():
+            raise ConfigError(
+                f"--out={raw!r}: its directory cannot be created because {str(anc)!r} is a file, "
+                f"not a directory; choose a path in a writable directory")
+        fd, probe = tempfile.mkstemp(prefix=".mpsflow-probe-", dir=anc)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ConfigError(
+            f"--out={raw!r}: cannot write there ({exc.strerror or exc}); choose a path in a "
+            f"writable directory") from None
+    return out
 
 
 def build_options(args) -> tuple[RunParams, Scheme]:
@@ -48,6 +82,7 @@ def build_options(args) -> tuple[RunParams, Scheme]:
         run["t_end"] = 1.5
     params = RunParams.from_dict(run)
     scheme = Scheme.from_dict(scheme_opts)
+    check_compatible(params, scheme)
     steps = params.t_end / params.output_interval
     if abs(steps - round(steps)) > 1e-6 * steps:
         raise ConfigError(
@@ -57,16 +92,17 @@ def build_options(args) -> tuple[RunParams, Scheme]:
 
 
 def _cmd_simulate(args):
-    out = Path(args.out)
-    if out.suffix != ".nc":
-        raise ConfigError(f"--out={args.out!r} must name a .nc file")
     params, scheme = build_options(args)
+    if args.threads is not None and args.threads < 1:
+        raise ConfigError(f"--threads={args.threads!r} must be an integer >= 1")
+    out = check_out(args.out)
     if args.threads is not None:
         import numba
 
         if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
             raise ConfigError(
-                f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}]")
+                f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
+                f"(NUMBA_NUM_THREADS)")
         numba.set_num_threads(args.threads)
     from .io import write_netcdf_atomic
     from .solver import Simulation, SimulationError
@@ -77,7 +113,12 @@ def _cmd_simulate(args):
     except SimulationError as exc:
         print(f"mpsflow: simulation failed: {exc}", file=sys.stderr)
         return 3
-    write_netcdf_atomic(rec.to_dataset(sim), out)
+    try:
+        write_netcdf_atomic(rec.to_dataset(sim), out)
+    except OSError as exc:
+        print(f"mpsflow: error: could not write --out={args.out!r}: {exc}; no file was left "
+              f"there", file=sys.stderr)
+        return 1
     st = sim.stats()
     if not args.quiet:
         print(f"[mpsflow] wrote {out}: {st['steps']} steps, {st['wall_time_s']:.1f} s, "
@@ -126,6 +167,9 @@ def main(argv=None):
     except ConfigError as exc:
         print(f"mpsflow: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("mpsflow: interrupted; no output was written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

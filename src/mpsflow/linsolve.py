@@ -146,10 +146,10 @@ class AMGSolver:
         self.coarse_inv = np.linalg.pinv(coarse) if coarse.size else np.zeros((0, 0))
         self.A_c = As
         self.P_p = _typed([P.indptr for P in Ps], np.int64)
-        self.P_i = _typed([P.indices for P in Ps], np.int64)
+        self.P_i = _typed([P.indices for P in Ps], np.int32)
         self.P_d = _typed([P.data for P in Ps], np.float64)
         self.R_p = _typed([R.indptr for R in Rs], np.int64)
-        self.R_i = _typed([R.indices for R in Rs], np.int64)
+        self.R_i = _typed([R.indices for R in Rs], np.int32)
         self.R_d = _typed([R.data for R in Rs], np.float64)
         sizes = [n] + [a.shape[0] for a in As]
         self.xs = _typed([np.zeros(s) for s in sizes], np.float64)
@@ -183,7 +183,7 @@ class AMGSolver:
 
     def _run(self, indptr, indices, data, b, x, rtol, maxiter):
         A_p = _typed([indptr] + [a.indptr for a in self.A_c], np.int64)
-        A_i = _typed([indices] + [a.indices for a in self.A_c], np.int64)
+        A_i = _typed([indices] + [a.indices for a in self.A_c], np.int32)
         A_d = _typed([data] + [a.data for a in self.A_c], np.float64)
         return _amg_pcg(A_p, A_i, A_d, self.P_p, self.P_i, self.P_d, self.R_p, self.R_i,
                         self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol, maxiter)

@@ -1,16 +1,17 @@
-"""MPS differential operators on a CSR neighbour list (paper §2.1, Eqs. 4-7).
+"""MPS differential operators (paper §2.1, Eqs. 4-7) on a list of interacting pairs.
 
-Every function loops over particles with ``prange``; each iteration writes only its own slots and
-sums its neighbours in list order, so results do not depend on the number of threads.  Sums run
-over the neighbours with r < re; ``kind`` selects who takes part (dummy particles complete the
-particle number density and the viscous term; they carry no pressure).
+``active_pairs`` turns the Verlet list into the pairs that interact (r < re) with their geometry
+(dx, dy, r, w), computed once per stage; every operator is then one streaming pass over them.
+Each particle's pairs are summed in list order and each particle writes only its own slots, so
+results do not depend on the number of threads.  ``kind`` selects who takes part: dummy
+particles complete the particle number density and the viscous term; they carry no pressure.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from .kernels import DUMMY, FLUID, WALL, weight, weight_hl
+from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
 
 LAP_ORIGINAL, LAP_HL = 0, 1
@@ -19,26 +20,56 @@ WALLV_ZERO, WALLV_MIRROR = 0, 1
 
 
 @njit(cache=True, parallel=True)
-def particle_number_density(x, y, kind, start, nbr, re, Lx, pnd, count):
-    """PND of Eq. 4 and the neighbour count with the Eq. 9 weight, for fluid and wall particles."""
+def active_pairs(x, y, kind, start, nbr, re, Lx):
+    """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.
+
+    Returns (pstart, pend, pj, dx, dy, r, w, f): the pairs of i are pstart[i]:pend[i] (the Verlet
+    rows, partly filled); dx, dy is r_j - r_i (minimum image in x), r its length, w the kernel of
+    Eq. 3 and f = w / r^2 (the gradient and divergence weight).
+    """
     n = x.shape[0]
+    re2 = re * re
+    m = nbr.shape[0]
+    pj = np.empty(m, dtype=np.int32)
+    dx = np.empty(m)
+    dy = np.empty(m)
+    r = np.empty(m)
+    w = np.empty(m)
+    f = np.empty(m)
+    pend = np.empty(n, dtype=np.int64)
     for i in prange(n):
-        if kind[i] == DUMMY:
-            pnd[i] = 0.0
-            count[i] = 0.0
-            continue
+        p = start[i]
+        if kind[i] != DUMMY:
+            xi = x[i]
+            yi = y[i]
+            for k in range(start[i], start[i + 1]):
+                j = nbr[k]
+                ddx = periodic_dx(x[j] - xi, Lx)
+                ddy = y[j] - yi
+                d2 = ddx * ddx + ddy * ddy
+                if d2 < re2:
+                    rr = np.sqrt(d2)
+                    pj[p] = j
+                    dx[p] = ddx
+                    dy[p] = ddy
+                    r[p] = rr
+                    wk = re / rr - 1.0
+                    w[p] = wk
+                    f[p] = wk / d2
+                    p += 1
+        pend[i] = p
+    return start, pend, pj, dx, dy, r, w, f
+
+
+@njit(cache=True, parallel=True)
+def particle_number_density(pstart, pend, w, kind, pnd, count):
+    """PND of Eq. 4 and the neighbour count with the Eq. 9 weight (fluid and wall particles)."""
+    for i in prange(pnd.shape[0]):
         s = 0.0
-        c = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r = np.sqrt(dx * dx + dy * dy)
-            if r < re:
-                s += re / r - 1.0
-                c += 1.0
+        for k in range(pstart[i], pend[i]):
+            s += w[k]
         pnd[i] = s
-        count[i] = c
+        count[i] = pend[i] - pstart[i]
 
 
 @njit(cache=True, inline="always")
@@ -60,179 +91,133 @@ def _wall_value(ui, yi, yj, plane, normal, mode, l0):
     return -ui * hj / hi
 
 
+@njit(cache=True, inline="always")
+def _lap_weight(r, w, re, lap_mode):
+    return w if lap_mode == LAP_ORIGINAL else weight_hl(r, re)
+
+
 @njit(cache=True, parallel=True)
-def laplacian_velocity(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode,
+def laplacian_velocity(pstart, pend, pj, r, w, y, u, v, kind, plane, normal, re, coef, lap_mode,
                        wall_mode, l0, lu, lv):
-    """Laplacian of the velocity at fluid particles.
+    """Laplacian of the velocity at fluid particles (reference form of the viscous term).
 
     lap_mode 0: Eq. 6, coef = 2d / (n0 lambda), weight w.
-    lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, coef from the lattice, weight 3 re/r^3.
-    Wall and dummy particles enter with the velocity of ``_wall_value``.
+    lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, weight 3 re / r^3, coef calibrated
+    on the lattice.  Wall and dummy particles enter with the velocity of ``_wall_value``.
+    The solver uses the equivalent sparse form ``pressure.viscous_operator``.
     """
-    n = x.shape[0]
-    for i in prange(n):
+    for i in prange(u.shape[0]):
+        lu[i] = 0.0
+        lv[i] = 0.0
         if kind[i] != FLUID:
-            lu[i] = 0.0
-            lv[i] = 0.0
             continue
         su = 0.0
         sv = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r = np.sqrt(dx * dx + dy * dy)
-            if r >= re:
-                continue
-            if lap_mode == LAP_ORIGINAL:
-                w = re / r - 1.0
-            else:
-                w = weight_hl(r, re)
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            wk = _lap_weight(r[k], w[k], re, lap_mode)
             if kind[j] == FLUID:
                 uj = u[j]
                 vj = v[j]
             else:
                 uj = _wall_value(u[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
                 vj = _wall_value(v[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-            su += (uj - u[i]) * w
-            sv += (vj - v[i]) * w
+            su += (uj - u[i]) * wk
+            sv += (vj - v[i]) * wk
         lu[i] = coef * su
         lv[i] = coef * sv
 
 
 @njit(cache=True, parallel=True)
-def laplacian_scalar(x, y, phi, kind, start, nbr, re, Lx, coef, lap_mode, out):
-    """Laplacian (Eq. 6 or the higher-order form) of a scalar field at non-dummy particles,
-    summing over all non-dummy neighbours.  Used by the tests and diagnostics."""
-    n = x.shape[0]
-    for i in prange(n):
-        if kind[i] == DUMMY:
-            out[i] = 0.0
-            continue
+def laplacian_scalar(pstart, pend, pj, r, w, phi, kind, re, coef, lap_mode, out):
+    """Laplacian (Eq. 6 or the higher-order form) of a scalar at non-dummy particles over
+    non-dummy neighbours (tests and diagnostics)."""
+    for i in prange(phi.shape[0]):
         s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if kind[j] == DUMMY:
-                continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r = np.sqrt(dx * dx + dy * dy)
-            if r >= re:
-                continue
-            w = re / r - 1.0 if lap_mode == LAP_ORIGINAL else weight_hl(r, re)
-            s += (phi[j] - phi[i]) * w
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            if kind[j] != DUMMY:
+                s += (phi[j] - phi[i]) * _lap_weight(r[k], w[k], re, lap_mode)
         out[i] = coef * s
 
 
 @njit(cache=True, parallel=True)
-def gradient(x, y, phi, kind, start, nbr, re, Lx, d_over_n0, mode, gx, gy):
+def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
     """Gradient of a scalar (pressure) at fluid particles, over fluid and wall neighbours.
 
     mode 0 'pmin':  (d/n0) sum (phi_j - phi_min,i) r_ij w / r^2, phi_min,i the neighbourhood minimum
-                    (Koshizuka & Oka 1996; repulsive, the MPS-codes' default).
+                    (Koshizuka & Oka 1996; repulsive, the MPS codes' default).
     mode 1 'paper': Eq. 5 as printed, (phi_j - phi_i).
     mode 2 'corrected': M_i^-1 sum (phi_j - phi_i) r_ij w / r^2 with M_i = sum w r_ij (x) r_ij / r^2,
                     exact for linear fields on any particle arrangement (renormalised gradient,
-                    Khayyer & Gotoh 2009 / Randles & Libersky 1996); on a full lattice it is Eq. 5.
+                    Randles & Libersky 1996; Khayyer & Gotoh 2009); on a full lattice it is Eq. 5.
     """
-    n = x.shape[0]
-    for i in prange(n):
+    for i in prange(phi.shape[0]):
         gx[i] = 0.0
         gy[i] = 0.0
         if kind[i] != FLUID:
             continue
         ref = phi[i]
         if mode == GRAD_PMIN:
-            for k in range(start[i], start[i + 1]):
-                j = nbr[k]
-                if kind[j] == DUMMY:
-                    continue
-                dx = periodic_dx(x[j] - x[i], Lx)
-                dy = y[j] - y[i]
-                if dx * dx + dy * dy < re * re and phi[j] < ref:
+            for k in range(pstart[i], pend[i]):
+                j = pj[k]
+                if kind[j] != DUMMY and phi[j] < ref:
                     ref = phi[j]
         sx = 0.0
         sy = 0.0
         mxx = 0.0
         mxy = 0.0
         myy = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
             if kind[j] == DUMMY:
                 continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r2 = dx * dx + dy * dy
-            r = np.sqrt(r2)
-            if r >= re:
-                continue
-            w = re / r - 1.0
-            f = (phi[j] - ref) * w / r2
-            sx += f * dx
-            sy += f * dy
+            fk = f[k]
+            sx += (phi[j] - ref) * fk * dx[k]
+            sy += (phi[j] - ref) * fk * dy[k]
             if mode == GRAD_CORRECTED:
-                mxx += w * dx * dx / r2
-                mxy += w * dx * dy / r2
-                myy += w * dy * dy / r2
+                mxx += fk * dx[k] * dx[k]
+                mxy += fk * dx[k] * dy[k]
+                myy += fk * dy[k] * dy[k]
         if mode == GRAD_CORRECTED:
             det = mxx * myy - mxy * mxy
             if det > 1e-6 * (mxx + myy) * (mxx + myy):
                 gx[i] = (myy * sx - mxy * sy) / det
                 gy[i] = (-mxy * sx + mxx * sy) / det
-            else:  # degenerate neighbourhood: fall back to Eq. 5
-                gx[i] = d_over_n0 * sx
-                gy[i] = d_over_n0 * sy
-        else:
-            gx[i] = d_over_n0 * sx
-            gy[i] = d_over_n0 * sy
+                continue
+        # Eq. 5 (also the fallback of a degenerate corrected neighbourhood)
+        gx[i] = d_over_n0 * sx
+        gy[i] = d_over_n0 * sy
 
 
 @njit(cache=True, parallel=True)
-def divergence(x, y, u, v, kind, start, nbr, re, Lx, d_over_n0, out):
-    """Velocity divergence (d/n0) sum (u_j - u_i).r_ij w / r^2 at non-dummy particles
-    (boundary particles at rest); the velocity part of the mixed PPE source."""
-    n = x.shape[0]
-    for i in prange(n):
-        if kind[i] == DUMMY:
-            out[i] = 0.0
-            continue
+def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
+    """Velocity divergence (d/n0) sum (u_j - u_i).r_ij w / r^2 at non-dummy particles (boundary
+    particles at rest); the velocity part of the mixed PPE source."""
+    for i in prange(u.shape[0]):
         s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r2 = dx * dx + dy * dy
-            if r2 >= re * re:
-                continue
-            r = np.sqrt(r2)
-            w = re / r - 1.0
-            s += ((u[j] - u[i]) * dx + (v[j] - v[i]) * dy) * w / r2
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            s += ((u[j] - u[i]) * dx[k] + (v[j] - v[i]) * dy[k]) * f[k]
         out[i] = d_over_n0 * s
 
 
 @njit(cache=True, parallel=True)
-def collision(x, y, u, v, kind, start, nbr, Lx, dist, restitution, dt, un, vn):
+def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, dt, un, vn):
     """Koshizuka's collision model: approaching pairs closer than ``dist`` exchange the normal
     momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by the velocity change."""
     n = x.shape[0]
-    d2 = dist * dist
     for i in prange(n):
         un[i] = u[i]
         vn[i] = v[i]
         if kind[i] != FLUID:
             continue
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if kind[j] == DUMMY:
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            if kind[j] == DUMMY or r[k] >= dist:
                 continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r2 = dx * dx + dy * dy
-            if r2 >= d2:
-                continue
-            r = np.sqrt(r2)
-            ex = dx / r
-            ey = dy / r
+            ex = dx[k] / r[k]
+            ey = dy[k] / r[k]
             uj = u[j] if kind[j] == FLUID else 0.0
             vj = v[j] if kind[j] == FLUID else 0.0
             approach = (u[i] - uj) * ex + (v[i] - vj) * ey

@@ -23,7 +23,6 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import DUMMY, FLUID, weight_hl
-from .neighbours import periodic_dx
 
 
 @njit(cache=True)
@@ -40,46 +39,36 @@ def unknown_rows(kind, surface):
 
 
 @njit(cache=True, parallel=True)
-def assemble_ppe(x, y, kind, row, nrow, start, nbr, re, Lx, coef, diag_extra):
+def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first."""
-    n = x.shape[0]
+    n = kind.shape[0]
+    owner = np.empty(nrow, dtype=np.int64)
+    for i in range(n):
+        if row[i] >= 0:
+            owner[row[i]] = i
     rowlen = np.zeros(nrow + 1, dtype=np.int64)
-    for i in prange(n):
-        ri = row[i]
-        if ri < 0:
-            continue
+    for ri in prange(nrow):
+        i = owner[ri]
         c = 1
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if row[j] < 0:
-                continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            if dx * dx + dy * dy < re * re:
+        for k in range(pstart[i], pend[i]):
+            if row[pj[k]] >= 0:
                 c += 1
         rowlen[ri + 1] = c
     for r in range(nrow):
         rowlen[r + 1] += rowlen[r]
     nnz = rowlen[nrow]
-    indices = np.empty(nnz, dtype=np.int64)
+    indices = np.empty(nnz, dtype=np.int32)
     data = np.empty(nnz, dtype=np.float64)
-    for i in prange(n):
-        ri = row[i]
-        if ri < 0:
-            continue
+    for ri in prange(nrow):
+        i = owner[ri]
         p = rowlen[ri]
         q = p + 1
         diag = diag_extra
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
             if kind[j] == DUMMY:
                 continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            r = np.sqrt(dx * dx + dy * dy)
-            if r >= re:
-                continue
-            a = coef * (re / r - 1.0)
+            a = coef * w[k]
             diag += a
             if row[j] >= 0:
                 indices[q] = row[j]
@@ -91,8 +80,7 @@ def assemble_ppe(x, y, kind, row, nrow, start, nbr, re, Lx, coef, diag_extra):
 
 
 @njit(cache=True, parallel=True)
-def viscous_operator(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mode, wall_mode,
-                     l0):
+def viscous_operator(pstart, pend, pj, r, w, y, kind, plane, normal, re, coef, lap_mode, wall_mode, l0):
     """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
 
         <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
@@ -102,7 +90,7 @@ def viscous_operator(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mo
     Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
     per step and reused by every viscous sub-step (positions do not move between them).
     """
-    n = x.shape[0]
+    n = kind.shape[0]
     row = np.full(n, -1, dtype=np.int64)
     m = 0
     for i in range(n):
@@ -114,39 +102,29 @@ def viscous_operator(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mo
         if row[i] >= 0:
             fidx[row[i]] = i
     rowlen = np.zeros(m + 1, dtype=np.int64)
-    for r in prange(m):
-        i = fidx[r]
+    for rr in prange(m):
+        i = fidx[rr]
         c = 0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            if row[j] < 0:
-                continue
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            if dx * dx + dy * dy < re * re:
+        for k in range(pstart[i], pend[i]):
+            if row[pj[k]] >= 0:
                 c += 1
-        rowlen[r + 1] = c
-    for r in range(m):
-        rowlen[r + 1] += rowlen[r]
-    indices = np.empty(rowlen[m], dtype=np.int64)
+        rowlen[rr + 1] = c
+    for rr in range(m):
+        rowlen[rr + 1] += rowlen[rr]
+    indices = np.empty(rowlen[m], dtype=np.int32)
     a = np.empty(rowlen[m], dtype=np.float64)
     diag = np.empty(m, dtype=np.float64)
-    for r in prange(m):
-        i = fidx[r]
-        q = rowlen[r]
+    for rr in prange(m):
+        i = fidx[rr]
+        q = rowlen[rr]
         d = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = periodic_dx(x[j] - x[i], Lx)
-            dy = y[j] - y[i]
-            rr = np.sqrt(dx * dx + dy * dy)
-            if rr >= re:
-                continue
-            w = coef * ((re / rr - 1.0) if lap_mode == 0 else weight_hl(rr, re))
-            d += w
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            wk = coef * (w[k] if lap_mode == 0 else weight_hl(r[k], re))
+            d += wk
             if kind[j] == FLUID:
                 indices[q] = row[j]
-                a[q] = w
+                a[q] = wk
                 q += 1
             elif wall_mode == 1:
                 hj = (plane[j] - y[j]) * normal[j]
@@ -155,8 +133,8 @@ def viscous_operator(x, y, kind, plane, normal, start, nbr, re, Lx, coef, lap_mo
                     hi = 0.5 * l0
                 if hj < 0.0:
                     hj = 0.0
-                d += w * hj / hi
-        diag[r] = d
+                d += wk * hj / hi
+        diag[rr] = d
     return fidx, rowlen, indices, a, diag
 
 
@@ -188,7 +166,7 @@ def implicit_viscous_matrix(indptr, indices, a, diag, s):
     ip[0] = 0
     for r in range(m):
         ip[r + 1] = ip[r] + 1 + indptr[r + 1] - indptr[r]
-    ind = np.empty(ip[m], dtype=np.int64)
+    ind = np.empty(ip[m], dtype=np.int32)
     dat = np.empty(ip[m], dtype=np.float64)
     for r in range(m):
         p = ip[r]

@@ -250,6 +250,8 @@ class RunParams(_Options):
         _positive("g", self.g, allow_zero=True)
         _positive("normal_gravity_scale", self.normal_gravity_scale, allow_zero=True)
         _in_range("perturbation", self.perturbation, 0.0, 0.25, lo_open=False, hi_open=False)
+        if self.seed < 0:
+            raise ConfigError(f"seed={self.seed!r} must be an integer >= 0")
         for name, length, minimum in (("L", self.L, 4), ("periodic_length", self.periodic_length, 1)):
             ratio = length / self.spacing
             if abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
@@ -264,7 +266,8 @@ class RunParams(_Options):
                 )
         if self.output_interval > self.t_end:
             raise ConfigError(
-                f"output_interval={self.output_interval!r} is longer than t_end={self.t_end!r}"
+                f"output_interval={self.output_interval!r} is longer than t_end={self.t_end!r}; "
+                f"it must be <= t_end"
             )
 
     @property
@@ -272,6 +275,20 @@ class RunParams(_Options):
         """Body force (F_x, F_y) in m/s2: g (sin theta, -s cos theta), Table 1 for s = 1."""
         th = math.radians(self.angle)
         return self.g * math.sin(th), -self.normal_gravity_scale * self.g * math.cos(th)
+
+
+def check_compatible(params: RunParams, scheme: Scheme) -> None:
+    """Checks that need both objects: the periodic box must hold at least 3 neighbour-search cells
+    (cell size (re_factor + skin) * spacing), as ``neighbours.grid_shape`` requires."""
+    cutoff = scheme.re_factor * params.spacing + scheme.skin * params.spacing
+    ncx = int(math.floor(params.periodic_length / cutoff))
+    if ncx < 3:
+        raise ConfigError(
+            f"periodic_length={params.periodic_length!r} is too short for spacing="
+            f"{params.spacing!r}, re_factor={scheme.re_factor!r} and skin={scheme.skin!r}: it must "
+            f"be at least 3 neighbour-search cells, i.e. >= 3 x (re_factor + skin) x spacing = "
+            f"{3 * cutoff:.6g} m"
+        )
 
 
 def split_options(values: dict[str, Any]):

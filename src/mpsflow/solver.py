@@ -180,19 +180,22 @@ class Simulation:
         if operators.max_displacement(self.x, self.y, self._xref, self._yref, self.Lx) > 0.5 * s.skin * self.l0:
             self._rebuild()
         x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
-        args_nb = (self.start, self.nbr, self.re, self.Lx)
 
         t0 = _time.perf_counter()
         self._viscous(dt, nsub)
         _move(x, y, u, v, kind, dt)
+        pairs = operators.active_pairs(x, y, kind, self.start, self.nbr, self.re, self.Lx)
         if s.collision:
-            operators.collision(x, y, u, v, kind, self.start, self.nbr, self.Lx,
+            ps, pe, pj, pdx, pdy, pr, _, _ = pairs
+            operators.collision(ps, pe, pj, pdx, pdy, pr, x, y, u, v, kind,
                                 s.collision_distance * self.l0, s.collision_restitution, dt,
                                 b["un"], b["vn"])
+            pairs = operators.active_pairs(x, y, kind, self.start, self.nbr, self.re, self.Lx)
+        ps, pe, pj, pdx, pdy, pr, pw, pf = pairs
         t1 = _time.perf_counter()
         T["viscosity"] += t1 - t0
 
-        operators.particle_number_density(x, y, kind, *args_nb, self.pnd, self.count)
+        operators.particle_number_density(ps, pe, pw, kind, self.pnd, self.count)
         boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
                                 s.surface_beta_pnd, s.surface_beta_count, self.surface)
         t2 = _time.perf_counter()
@@ -201,11 +204,11 @@ class Simulation:
         row, nrow = pressure.unknown_rows(kind, self.surface)
         mixed = s.source == "mixed"
         if mixed:
-            operators.divergence(x, y, u, v, kind, *args_nb, self.d_over_n0, b["divu"])
+            operators.divergence(ps, pe, pj, pdx, pdy, pf, u, v, self.d_over_n0, b["divu"])
         rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
                                   s.relaxation, mixed, s.mixed_pnd_weight)
         indptr, indices, data = pressure.assemble_ppe(
-            x, y, kind, row, nrow, *args_nb, self.lc.laplacian_coef,
+            ps, pe, pj, pw, kind, row, nrow, self.lc.laplacian_coef,
             s.compressibility * prm.rho / (dt * dt))
         t3 = _time.perf_counter()
         T["ppe_assembly"] += t3 - t2
@@ -226,8 +229,8 @@ class Simulation:
         t4 = _time.perf_counter()
         T["ppe_solve"] += t4 - t3
 
-        operators.gradient(x, y, self.p, kind, *args_nb, self.d_over_n0, self.grad_mode,
-                           b["gx"], b["gy"])
+        operators.gradient(ps, pe, pj, pdx, pdy, pf, self.p, kind, self.d_over_n0,
+                           self.grad_mode, b["gx"], b["gy"])
         _correct(x, y, u, v, b["gx"], b["gy"], kind, dt, prm.rho)
         boundaries.wrap_periodic(x, self.Lx)
         self.time += dt
@@ -238,9 +241,11 @@ class Simulation:
     def _viscous(self, dt, nsub):
         """Explicit stage: viscosity and body force on the fluid velocities (positions fixed)."""
         s, prm = self.scheme, self.params
+        ps, pe, pj, _, _, pr, pw, _ = operators.active_pairs(self.x, self.y, self.kind, self.start,
+                                                             self.nbr, self.re, self.Lx)
         fidx, indptr, indices, a, diag = pressure.viscous_operator(
-            self.x, self.y, self.kind, self.plane, self.normal, self.start, self.nbr, self.re,
-            self.Lx, self.lap_coef, self.lap_mode, self.wall_mode, self.l0)
+            ps, pe, pj, pr, pw, self.y, self.kind, self.plane, self.normal, self.re,
+            self.lap_coef, self.lap_mode, self.wall_mode, self.l0)
         uf, vf = self.u[fidx], self.v[fidx]
         if s.viscosity == "explicit":
             pressure.explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, prm.nu,

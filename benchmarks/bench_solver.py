@@ -1,0 +1,124 @@
+"""Solver throughput benchmark (issue 4): particle-steps per second and time per phase.
+
+Runs the paper's scheme for a fixed number of steps on the Poiseuille and falling-film cases at
+increasing size (the periodic direction lengthened at fixed spacing), each size in a fresh
+subprocess (clean peak memory; numba's cache compiled beforehand), and prints one row per run.
+Results go to benchmarks/out/solver.json and .csv.
+
+    python benchmarks/bench_solver.py                 # all sizes, 1 thread
+    python benchmarks/bench_solver.py --quick         # two small sizes, for a smoke check
+    python benchmarks/bench_solver.py --paper-case    # only the finest paper case (0.2 mm, 12 mm box)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+OUT = Path(__file__).resolve().parent / "out"
+
+
+def one(case, spacing, columns, steps, warmup, threads, scheme):
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    import resource
+    import time
+
+    import numba
+    import numpy as np
+
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import PHASES, Simulation
+
+    numba.set_num_threads(threads)
+    prm = RunParams(case=case, angle=5.0, spacing=spacing, periodic_length=columns * spacing,
+                    t_end=1.0, output_interval=0.01)
+    sim = Simulation(prm, Scheme.from_dict(scheme))
+    dt, _, nsub = sim.choose_dt(0.01)
+    for _ in range(warmup):
+        sim.step(dt, nsub)
+    sim.timers = dict.fromkeys(PHASES, 0.0)
+    it0 = len(sim.ppe_iters)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step(dt, nsub)
+    wall = time.perf_counter() - t0
+    n = sim.x.size
+    its = np.asarray(sim.ppe_iters[it0:])
+    return dict(
+        case=case, spacing=spacing, columns=columns, particles=int(n), steps=steps,
+        threads=threads, dt=dt, viscous_substeps=nsub, wall_s=wall,
+        particle_steps_per_s=n * steps / wall, ns_per_particle_step=wall / (n * steps) * 1e9,
+        ppe_iterations_mean=float(its.mean()), ppe_iterations_max=int(its.max()),
+        amg_setups=sim._amg.setups,
+        peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        phases_s={k: round(v, 4) for k, v in sim.timers.items()},
+        phase_share={k: round(v / wall, 3) for k, v in sim.timers.items()},
+        scheme=scheme,
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--paper-case", action="store_true")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--warmup", type=int, default=50)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="scheme option, e.g. ppe_solver=jacobi")
+    ap.add_argument("--tag", default="", help="suffix of the output file names")
+    ap.add_argument("--_one", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    scheme = dict(kv.split("=", 1) for kv in a.set)
+    if a._one:
+        case, spacing, columns = a._one.split(",")
+        print(json.dumps(one(case, float(spacing), int(columns), a.steps, a.warmup, a.threads,
+                             scheme)))
+        return
+    spacing = 2e-4
+    if a.paper_case:
+        runs = [("poiseuille", 60)]
+    elif a.quick:
+        runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64)]
+    else:
+        runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64, 256, 1024)]
+    # compile once so every timed process loads numba's cache
+    subprocess.run([sys.executable, __file__, "--_one", "poiseuille,0.001,12", "--steps", "2",
+                    "--warmup", "1"] + sum((["--set", s] for s in a.set), []),
+                   check=True, capture_output=True)
+    rows = []
+    hdr = (f"{'case':13s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} {'ns/p-s':>7s} "
+           f"{'PPE it':>6s} {'RSS MB':>7s}  phase shares")
+    print(hdr)
+    for case, cols in runs:
+        cmd = [sys.executable, __file__, "--_one", f"{case},{spacing},{cols}", "--steps",
+               str(a.steps), "--warmup", str(a.warmup), "--threads", str(a.threads)]
+        cmd += sum((["--set", s] for s in a.set), [])
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        r = json.loads(out.strip().splitlines()[-1])
+        rows.append(r)
+        shares = " ".join(f"{k}={v:.2f}" for k, v in r["phase_share"].items())
+        print(f"{case:13s} {r['particles']:9d} {r['steps']:5d} "
+              f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
+              f"{r['ppe_iterations_mean']:6.1f} {r['peak_rss_mb']:7.0f}  {shares}", flush=True)
+    OUT.mkdir(exist_ok=True)
+    name = "solver" + (f"_{a.tag}" if a.tag else "")
+    (OUT / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    import pandas as pd
+
+    flat = [{k: v for k, v in r.items() if not isinstance(v, dict)} | {
+        f"share_{k}": v for k, v in r["phase_share"].items()} for r in rows]
+    pd.DataFrame(flat).to_csv(OUT / f"{name}.csv", index=False)
+    for case in sorted({r["case"] for r in rows}):
+        c = [r for r in rows if r["case"] == case]
+        if len(c) > 1:
+            print(f"{case}: cost per particle-step grows x"
+                  f"{c[-1]['ns_per_particle_step'] / c[0]['ns_per_particle_step']:.2f} from "
+                  f"{c[0]['particles']} to {c[-1]['particles']} particles")
+
+
+if __name__ == "__main__":
+    main()
