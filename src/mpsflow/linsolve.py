@@ -20,18 +20,27 @@ from .pressure import _dot, _spmv
 
 @njit(cache=True)
 def _gs(indptr, indices, data, x, b, forward):
+    """One Gauss-Seidel sweep; every row stores its diagonal first (``diag_first``)."""
     n = indptr.shape[0] - 1
     for t in range(n):
         i = t if forward else n - 1 - t
-        s = b[i]
-        d = 1.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if j == i:
-                d = data[k]
-            else:
-                s -= data[k] * x[j]
-        x[i] = s / d
+        s = 0.0
+        for k in range(indptr[i] + 1, indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        x[i] = (b[i] - s) / data[indptr[i]]
+
+
+def diag_first(A):
+    """Copy of CSR matrix A with each row's diagonal entry moved to the front."""
+    A = A.tocsr(copy=True)
+    A.sort_indices()
+    ip, ind, dat = A.indptr, A.indices.copy(), A.data.copy()
+    for i in range(A.shape[0]):
+        a, b = ip[i], ip[i + 1]
+        k = a + int(np.nonzero(ind[a:b] == i)[0][0])
+        ind[a], ind[k] = ind[k], ind[a]
+        dat[a], dat[k] = dat[k], dat[a]
+    return ip, ind, dat
 
 
 @njit(cache=True)
@@ -139,7 +148,7 @@ class AMGSolver:
                 A, max_coarse=self.max_coarse, keep=False,
                 smooth=("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}))
         lv = ml.levels
-        As = [lv[i].A.tocsr() for i in range(1, len(lv))]
+        As = [diag_first(lv[i].A) for i in range(1, len(lv))]
         Ps = [lv[i].P.tocsr() for i in range(len(lv) - 1)]
         Rs = [lv[i].P.T.tocsr() for i in range(len(lv) - 1)]
         coarse = lv[-1].A.toarray()
@@ -151,7 +160,7 @@ class AMGSolver:
         self.R_p = _typed([R.indptr for R in Rs], np.int64)
         self.R_i = _typed([R.indices for R in Rs], np.int32)
         self.R_d = _typed([R.data for R in Rs], np.float64)
-        sizes = [n] + [a.shape[0] for a in As]
+        sizes = [n] + [a[0].size - 1 for a in As]
         self.xs = _typed([np.zeros(s) for s in sizes], np.float64)
         self.bs = _typed([np.zeros(s) for s in sizes], np.float64)
         self.rs = _typed([np.zeros(s) for s in sizes], np.float64)
@@ -182,8 +191,8 @@ class AMGSolver:
         return it, res
 
     def _run(self, indptr, indices, data, b, x, rtol, maxiter):
-        A_p = _typed([indptr] + [a.indptr for a in self.A_c], np.int64)
-        A_i = _typed([indices] + [a.indices for a in self.A_c], np.int32)
-        A_d = _typed([data] + [a.data for a in self.A_c], np.float64)
+        A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)
+        A_i = _typed([indices] + [a[1] for a in self.A_c], np.int32)
+        A_d = _typed([data] + [a[2] for a in self.A_c], np.float64)
         return _amg_pcg(A_p, A_i, A_d, self.P_p, self.P_i, self.P_d, self.R_p, self.R_i,
                         self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol, maxiter)
