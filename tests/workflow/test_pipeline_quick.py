@@ -101,14 +101,15 @@ def test_force_one_run(quick_results):
 
 
 def test_inspecting_snippet(quick_results, monkeypatch):
-    """The docs/inspecting.md (README "Inspecting results") snippet runs on the quick outputs."""
-    text = (QUICK.parents[1] / "docs" / "inspecting.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "no ```python block in docs/inspecting.md"
+    """The README's "Inspecting results" snippet runs on the quick outputs."""
+    text = (QUICK.parents[1] / "README.md").read_text()
+    section = text.split("## Inspecting results", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    assert blocks, "no ```python block in the README's 'Inspecting results' section"
     monkeypatch.chdir(quick_results)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     for code in blocks:
-        exec(compile(code, "docs/inspecting.md", "exec"), {"__name__": "__snippet__"})
+        exec(compile(code, "README.md", "exec"), {"__name__": "__snippet__"})
     assert (quick_results / "profile.png").exists()
 
 
