@@ -54,14 +54,28 @@ def test_ppe_solvers_reach_tolerance(solver):
 
 def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
     sim, row, nrow, ip, ind, dat, rhs = _system("poiseuille", spacing=2.5e-4)
+    import scipy.sparse as sp
+
     s = AMGSolver()
-    s.solve(row, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
-    s.solve(row, ip, ind, dat * 1.01, rhs, np.zeros(nrow), 1e-8, 500)
+    key = sim.ids[pressure.row_owner(row, nrow)]
+    x1 = np.zeros(nrow)
+    it1, _ = s.solve(key, ip, ind, dat, rhs, x1, 1e-8, 500)
+    s.solve(key, ip, ind, dat * 1.01, rhs, np.zeros(nrow), 1e-8, 500)
     assert s.setups == 1
-    row2 = row.copy()
-    a, b = np.nonzero(row >= 0)[0][:2]
-    row2[[a, b]] = row2[[b, a]]
-    s.solve(row2, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    # the same particles in another order: the hierarchy is permuted, not rebuilt
+    perm = np.random.default_rng(0).permutation(nrow)
+    A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))[perm][:, perm]
+    Ad = A.tolil()
+    Ad = sp.csr_matrix(Ad)
+    from mpsflow.linsolve import diag_first
+    pp, pi, pd = diag_first(Ad)
+    x2 = np.zeros(nrow)
+    it2, res2 = s.solve(key[perm], pp, pi.astype(np.int32), pd, rhs[perm], x2, 1e-8, 500)
+    assert s.setups == 1 and res2 <= 1e-8 and abs(it2 - it1) <= 1
+    np.testing.assert_allclose(x2, x1[perm], rtol=1e-6, atol=1e-6 * np.abs(x1).max())
+    # other particles: a new hierarchy
+    key3 = key.copy(); key3[0] = key.max() + 1
+    s.solve(key3, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
     assert s.setups == 2
 
 

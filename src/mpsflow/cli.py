@@ -96,6 +96,10 @@ def _cmd_simulate(args):
     if args.threads is not None and args.threads < 1:
         raise ConfigError(f"--threads={args.threads!r} must be an integer >= 1")
     out = check_out(args.out)
+    # libgomp (numba's 'omp' threading layer) spins idle threads by default; on a shared or
+    # oversubscribed machine that makes 2-thread runs ~15x slower (docs/reliability.md).  Must be
+    # set before the first parallel kernel loads the library; an explicit setting wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     if args.threads is not None:
         import numba
 

@@ -160,6 +160,7 @@ class AMGSolver:
         self.R_p = _typed([R.indptr for R in Rs], np.int64)
         self.R_i = _typed([R.indices for R in Rs], np.int32)
         self.R_d = _typed([R.data for R in Rs], np.float64)
+        self._P0 = Ps[0]
         sizes = [n] + [a[0].size - 1 for a in As]
         self.xs = _typed([np.zeros(s) for s in sizes], np.float64)
         self.bs = _typed([np.zeros(s) for s in sizes], np.float64)
@@ -169,26 +170,56 @@ class AMGSolver:
         self.base_iters = None
 
     def solve(self, key, indptr, indices, data, b, x, rtol, maxiter):
-        """Solve A x = b in place from the initial ``x``; ``key`` identifies the set of unknowns
-        (a changed key forces a new hierarchy).  Returns (iterations, relative residual)."""
+        """Solve A x = b in place from the initial ``x``.  ``key`` names the particle of each
+        unknown (row order): the same particles in another order reuse the hierarchy with its
+        finest prolongator permuted; other particles force a new setup.
+        Returns (iterations, relative residual)."""
         if b.size < 2 * self.max_coarse:
             from .pressure import pcg  # too small for multigrid to pay
 
             return pcg(indptr, indices, data, b, x, rtol, maxiter)
-        if self.key is None or self.stale or not np.array_equal(self.key, key):
+        if self.key is None or self.stale or not self._adopt(key):
             self._setup(indptr, indices, data)
             self.key = key.copy()
         x0 = x.copy()
         it, res = self._run(indptr, indices, data, b, x, rtol, maxiter)
         if not res <= rtol:  # a stale hierarchy may be too poor: rebuild once and retry
             self._setup(indptr, indices, data)
+            self.key = key.copy()
             x[:] = x0
             it2, res = self._run(indptr, indices, data, b, x, rtol, maxiter)
             it += it2
         if self.base_iters is None:
             self.base_iters = max(it, 1)
-        self.stale = it > 2 * self.base_iters + 2
+        self.stale = it > max(2 * self.base_iters, self.base_iters + 6)
         return it, res
+
+    def _adopt(self, key):
+        """True if ``key`` holds the hierarchy's particles (permuting P_0 if reordered)."""
+        if key.size != self.key.size:
+            return False
+        if np.array_equal(key, self.key):
+            return True
+        order_new, order_old = np.argsort(key, kind="stable"), np.argsort(self.key, kind="stable")
+        if not np.array_equal(key[order_new], self.key[order_old]):
+            return False
+        perm = np.empty(key.size, dtype=np.int64)
+        perm[order_new] = order_old  # row r of the new order is row perm[r] of the old one
+        P0 = self._P0[perm]
+        self._set_finest(P0)
+        self.key = key.copy()
+        return True
+
+    def _set_finest(self, P0):
+        P0 = P0.tocsr()
+        R0 = P0.T.tocsr()
+        self._P0 = P0
+        self.P_p[0] = np.ascontiguousarray(P0.indptr, dtype=np.int64)
+        self.P_i[0] = np.ascontiguousarray(P0.indices, dtype=np.int32)
+        self.P_d[0] = np.ascontiguousarray(P0.data, dtype=np.float64)
+        self.R_p[0] = np.ascontiguousarray(R0.indptr, dtype=np.int64)
+        self.R_i[0] = np.ascontiguousarray(R0.indices, dtype=np.int32)
+        self.R_d[0] = np.ascontiguousarray(R0.data, dtype=np.float64)
 
     def _run(self, indptr, indices, data, b, x, rtol, maxiter):
         A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)

@@ -38,14 +38,20 @@ def unknown_rows(kind, surface):
     return row, m
 
 
+@njit(cache=True)
+def row_owner(row, nrow):
+    """The particle of each PPE row."""
+    owner = np.empty(nrow, dtype=np.int64)
+    for i in range(row.shape[0]):
+        if row[i] >= 0:
+            owner[row[i]] = i
+    return owner
+
+
 @njit(cache=True, parallel=True)
 def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first."""
-    n = kind.shape[0]
-    owner = np.empty(nrow, dtype=np.int64)
-    for i in range(n):
-        if row[i] >= 0:
-            owner[row[i]] = i
+    owner = row_owner(row, nrow)
     rowlen = np.zeros(nrow + 1, dtype=np.int64)
     for ri in prange(nrow):
         i = owner[ri]

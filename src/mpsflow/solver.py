@@ -215,7 +215,8 @@ class Simulation:
 
         sol = pressure.gather_rows(self.p, row, nrow)
         if s.ppe_solver == "amg":
-            it, res = self._amg.solve(row, indptr, indices, data, rhs, sol, s.ppe_rtol,
+            key = self.ids[pressure.row_owner(row, nrow)]
+            it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
                                       s.ppe_maxiter)
         else:
             it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
