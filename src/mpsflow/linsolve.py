@@ -123,79 +123,56 @@ def _typed(arrays, dtype):
     return out
 
 
-class AMGSolver:
-    """Reusable AMG-preconditioned CG (see the module docstring)."""
+class _Hierarchy:
+    """One multigrid hierarchy and the particles (key) of its finest level, in row order."""
 
-    def __init__(self, method: str = "rs", max_coarse: int = 100):
-        self.method = method
-        self.max_coarse = max_coarse
-        self.key = None
-        self.setups = 0
-        self.base_iters = None
-        self.stale = False
-
-    def _setup(self, indptr, indices, data):
+    def __init__(self, key, indptr, indices, data, method, max_coarse):
         import pyamg
         import scipy.sparse as sp
 
         n = indptr.size - 1
         A = sp.csr_matrix((data.copy(), indices.copy(), indptr.copy()), shape=(n, n))
         A.sort_indices()  # pyamg needs canonical CSR (ours stores the diagonal first)
-        if self.method == "rs":
-            ml = pyamg.ruge_stuben_solver(A, max_coarse=self.max_coarse, keep=False)
+        if method == "rs":
+            ml = pyamg.ruge_stuben_solver(A, max_coarse=max_coarse, keep=False)
         else:  # smoothed aggregation; 'local' weighting is a deterministic Gershgorin bound
             ml = pyamg.smoothed_aggregation_solver(
-                A, max_coarse=self.max_coarse, keep=False,
+                A, max_coarse=max_coarse, keep=False,
                 smooth=("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}))
         lv = ml.levels
-        As = [diag_first(lv[i].A) for i in range(1, len(lv))]
+        self.A_c = [diag_first(lv[i].A) for i in range(1, len(lv))]
         Ps = [lv[i].P.tocsr() for i in range(len(lv) - 1)]
-        Rs = [lv[i].P.T.tocsr() for i in range(len(lv) - 1)]
         coarse = lv[-1].A.toarray()
-        self.coarse_inv = np.linalg.pinv(coarse) if coarse.size else np.zeros((0, 0))
-        self.A_c = As
-        self.P_p = _typed([P.indptr for P in Ps], np.int64)
-        self.P_i = _typed([P.indices for P in Ps], np.int32)
-        self.P_d = _typed([P.data for P in Ps], np.float64)
-        self.R_p = _typed([R.indptr for R in Rs], np.int64)
-        self.R_i = _typed([R.indices for R in Rs], np.int32)
-        self.R_d = _typed([R.data for R in Rs], np.float64)
-        self._P0 = Ps[0]
-        sizes = [n] + [a[0].size - 1 for a in As]
-        self.xs = _typed([np.zeros(s) for s in sizes], np.float64)
-        self.bs = _typed([np.zeros(s) for s in sizes], np.float64)
-        self.rs = _typed([np.zeros(s) for s in sizes], np.float64)
+        self.coarse_inv = np.linalg.pinv(coarse)
+        self.P_p, self.P_i, self.P_d = List(), List(), List()
+        self.R_p, self.R_i, self.R_d = List(), List(), List()
+        for P in Ps:
+            self._append(P)
+        sizes = [n] + [a[0].size - 1 for a in self.A_c]
+        self.xs = _typed([np.zeros(m) for m in sizes], np.float64)
+        self.bs = _typed([np.zeros(m) for m in sizes], np.float64)
+        self.rs = _typed([np.zeros(m) for m in sizes], np.float64)
         self.levels = len(sizes)
-        self.setups += 1
+        self.key = key.copy()
         self.base_iters = None
+        self.stale = False
 
-    def solve(self, key, indptr, indices, data, b, x, rtol, maxiter):
-        """Solve A x = b in place from the initial ``x``.  ``key`` names the particle of each
-        unknown (row order): the same particles in another order reuse the hierarchy with its
-        finest prolongator permuted; other particles force a new setup.
-        Returns (iterations, relative residual)."""
-        if b.size < 2 * self.max_coarse:
-            from .pressure import pcg  # too small for multigrid to pay
+    def _append(self, P, index=None):
+        R = P.T.tocsr()
+        parts = ((self.P_p, P.indptr, np.int64), (self.P_i, P.indices, np.int32),
+                 (self.P_d, P.data, np.float64), (self.R_p, R.indptr, np.int64),
+                 (self.R_i, R.indices, np.int32), (self.R_d, R.data, np.float64))
+        for lst, arr, dt in parts:
+            arr = np.ascontiguousarray(arr, dtype=dt)
+            if index is None:
+                lst.append(arr)
+            else:
+                lst[index] = arr
+        if index == 0 or (index is None and len(self.P_p) == 1):
+            self.P0 = P
 
-            return pcg(indptr, indices, data, b, x, rtol, maxiter)
-        if self.key is None or self.stale or not self._adopt(key):
-            self._setup(indptr, indices, data)
-            self.key = key.copy()
-        x0 = x.copy()
-        it, res = self._run(indptr, indices, data, b, x, rtol, maxiter)
-        if not res <= rtol:  # a stale hierarchy may be too poor: rebuild once and retry
-            self._setup(indptr, indices, data)
-            self.key = key.copy()
-            x[:] = x0
-            it2, res = self._run(indptr, indices, data, b, x, rtol, maxiter)
-            it += it2
-        if self.base_iters is None:
-            self.base_iters = max(it, 1)
-        self.stale = it > max(2 * self.base_iters, self.base_iters + 6)
-        return it, res
-
-    def _adopt(self, key):
-        """True if ``key`` holds the hierarchy's particles (permuting P_0 if reordered)."""
+    def adopt(self, key):
+        """True if ``key`` holds this hierarchy's particles (permuting P_0 if reordered)."""
         if key.size != self.key.size:
             return False
         if np.array_equal(key, self.key):
@@ -205,25 +182,65 @@ class AMGSolver:
             return False
         perm = np.empty(key.size, dtype=np.int64)
         perm[order_new] = order_old  # row r of the new order is row perm[r] of the old one
-        P0 = self._P0[perm]
-        self._set_finest(P0)
+        self._append(self.P0[perm].tocsr(), index=0)
         self.key = key.copy()
         return True
 
-    def _set_finest(self, P0):
-        P0 = P0.tocsr()
-        R0 = P0.T.tocsr()
-        self._P0 = P0
-        self.P_p[0] = np.ascontiguousarray(P0.indptr, dtype=np.int64)
-        self.P_i[0] = np.ascontiguousarray(P0.indices, dtype=np.int32)
-        self.P_d[0] = np.ascontiguousarray(P0.data, dtype=np.float64)
-        self.R_p[0] = np.ascontiguousarray(R0.indptr, dtype=np.int64)
-        self.R_i[0] = np.ascontiguousarray(R0.indices, dtype=np.int32)
-        self.R_d[0] = np.ascontiguousarray(R0.data, dtype=np.float64)
-
-    def _run(self, indptr, indices, data, b, x, rtol, maxiter):
+    def run(self, indptr, indices, data, b, x, rtol, maxiter):
         A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)
         A_i = _typed([indices] + [a[1] for a in self.A_c], np.int32)
         A_d = _typed([data] + [a[2] for a in self.A_c], np.float64)
         return _amg_pcg(A_p, A_i, A_d, self.P_p, self.P_i, self.P_d, self.R_p, self.R_i,
                         self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol, maxiter)
+
+
+class AMGSolver:
+    """Reusable AMG-preconditioned CG (see the module docstring).
+
+    Keeps the last ``cache`` hierarchies, so a set of unknowns that alternates between a few
+    states (a layer whose free-surface flag flips from step to step) does not pay a setup each
+    time.  ``key`` names the particle of each unknown, in row order.
+    """
+
+    def __init__(self, method: str = "rs", max_coarse: int = 100, cache: int = 4):
+        self.method = method
+        self.max_coarse = max_coarse
+        self.cache = cache
+        self.hierarchies: list[_Hierarchy] = []
+        self.setups = 0
+
+    def _setup(self, key, indptr, indices, data):
+        h = _Hierarchy(key, indptr, indices, data, self.method, self.max_coarse)
+        self.hierarchies = [h] + self.hierarchies[: self.cache - 1]
+        self.setups += 1
+        return h
+
+    def _find(self, key):
+        for k, h in enumerate(self.hierarchies):
+            if not h.stale and h.adopt(key):
+                self.hierarchies.insert(0, self.hierarchies.pop(k))
+                return h
+        return None
+
+    @property
+    def levels(self):
+        return self.hierarchies[0].levels if self.hierarchies else 0
+
+    def solve(self, key, indptr, indices, data, b, x, rtol, maxiter):
+        """Solve A x = b in place from the initial ``x``; returns (iterations, relative residual)."""
+        if b.size < 2 * self.max_coarse:
+            from .pressure import pcg  # too small for multigrid to pay
+
+            return pcg(indptr, indices, data, b, x, rtol, maxiter)
+        h = self._find(key) or self._setup(key, indptr, indices, data)
+        x0 = x.copy()
+        it, res = h.run(indptr, indices, data, b, x, rtol, maxiter)
+        if not res <= rtol:  # a stale hierarchy may be too poor: rebuild once and retry
+            h = self._setup(key, indptr, indices, data)
+            x[:] = x0
+            it2, res = h.run(indptr, indices, data, b, x, rtol, maxiter)
+            it += it2
+        if h.base_iters is None:
+            h.base_iters = max(it, 1)
+        h.stale = it > max(2 * h.base_iters, h.base_iters + 6)
+        return it, res
