@@ -1,0 +1,30 @@
+import numpy as np
+import pytest
+
+from mpsflow.diagnostics import washboard_force
+
+SHIFTS = np.linspace(0.0, 1.0, 9)
+
+
+@pytest.mark.parametrize("pattern", ["shear", "alternate"])
+def test_corrected_gradient_exerts_no_washboard_force(pattern):
+    f = washboard_force("corrected", SHIFTS, pattern=pattern)
+    assert np.abs(f).max() < 1e-9
+
+
+@pytest.mark.parametrize("gradient,pattern", [("pmin", "shear"), ("pmin", "alternate"),
+                                              ("paper", "shear")])
+def test_washboard_force_scales_with_normal_gravity(gradient, pattern):
+    f1 = washboard_force(gradient, SHIFTS, g_normal=9.81, pattern=pattern)
+    f2 = washboard_force(gradient, SHIFTS, g_normal=4.905, pattern=pattern)
+    # amplitude comparable with the 0.34 m/s2 that drives the 2 degree case (Table 1)
+    assert np.abs(f1).max() > 0.2
+    np.testing.assert_allclose(f2, 0.5 * f1, rtol=1e-9, atol=1e-12)
+    # zero on the aligned and the half-shifted lattice (symmetric neighbourhoods), odd in between
+    assert abs(f1[0]) < 1e-9 and abs(f1[4]) < 1e-9
+    np.testing.assert_allclose(f1[1:4], -f1[7:4:-1], atol=1e-9)
+
+
+def test_bad_pattern():
+    with pytest.raises(ValueError, match="pattern"):
+        washboard_force("pmin", [0.1], pattern="zigzag")
