@@ -35,11 +35,11 @@ def one(case, spacing, columns, steps, warmup, threads, scheme):
     numba.set_num_threads(threads)
     prm = RunParams(case=case, angle=5.0, spacing=spacing, periodic_length=columns * spacing,
                     t_end=1.0, output_interval=0.01)
+    # throughput: the production (fused) step
     sim = Simulation(prm, Scheme.from_dict(scheme))
     dt, _, nsub = sim.choose_dt(0.01)
     for _ in range(warmup):
         sim.step(dt, nsub)
-    sim.timers = dict.fromkeys(PHASES, 0.0)
     it0 = len(sim.ppe_iters)
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -47,6 +47,15 @@ def one(case, spacing, columns, steps, warmup, threads, scheme):
     wall = time.perf_counter() - t0
     n = sim.x.size
     its = np.asarray(sim.ppe_iters[it0:])
+    # phase shares: the same steps, one phase per call (a little slower than the fused step)
+    ph = Simulation(prm, Scheme.from_dict(scheme), profile_phases=True)
+    for _ in range(warmup):
+        ph.step(dt, nsub)
+    ph.timers = dict.fromkeys(PHASES, 0.0)
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        ph.step(dt, nsub)
+    wall_ph = time.perf_counter() - t1
     return dict(
         case=case, spacing=spacing, columns=columns, particles=int(n), steps=steps,
         threads=threads, dt=dt, viscous_substeps=nsub, wall_s=wall,
@@ -54,8 +63,10 @@ def one(case, spacing, columns, steps, warmup, threads, scheme):
         ppe_iterations_mean=float(its.mean()), ppe_iterations_max=int(its.max()),
         amg_setups=sim._amg.setups,
         peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-        phases_s={k: round(v, 4) for k, v in sim.timers.items()},
-        phase_share={k: round(v / wall, 3) for k, v in sim.timers.items()},
+        phased_wall_s=wall_ph,
+        phases_s={k: round(v, 4) for k, v in ph.timers.items() if k != "step_fused"},
+        phase_share={k: round(v / wall_ph, 3) for k, v in ph.timers.items()
+                     if k != "step_fused"},
         scheme=scheme,
     )
 

@@ -153,6 +153,10 @@ class _Hierarchy:
         self.bs = _typed([np.zeros(m) for m in sizes], np.float64)
         self.rs = _typed([np.zeros(m) for m in sizes], np.float64)
         self.levels = len(sizes)
+        # operator lists: slot 0 takes the current matrix at each solve, the rest are fixed
+        self.A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)
+        self.A_i = _typed([indices] + [a[1] for a in self.A_c], np.int32)
+        self.A_d = _typed([data] + [a[2] for a in self.A_c], np.float64)
         self.key = key.copy()
         self.base_iters = None
         self.stale = False
@@ -187,11 +191,12 @@ class _Hierarchy:
         return True
 
     def run(self, indptr, indices, data, b, x, rtol, maxiter):
-        A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)
-        A_i = _typed([indices] + [a[1] for a in self.A_c], np.int32)
-        A_d = _typed([data] + [a[2] for a in self.A_c], np.float64)
-        return _amg_pcg(A_p, A_i, A_d, self.P_p, self.P_i, self.P_d, self.R_p, self.R_i,
-                        self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol, maxiter)
+        self.A_p[0] = np.ascontiguousarray(indptr, dtype=np.int64)
+        self.A_i[0] = np.ascontiguousarray(indices, dtype=np.int32)
+        self.A_d[0] = np.ascontiguousarray(data, dtype=np.float64)
+        return _amg_pcg(self.A_p, self.A_i, self.A_d, self.P_p, self.P_i, self.P_d, self.R_p,
+                        self.R_i, self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol,
+                        maxiter)
 
 
 class AMGSolver:

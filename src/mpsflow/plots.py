@@ -230,3 +230,241 @@ def make_figures(summary: xr.Dataset, outdir, cases=None) -> list[Path]:
     """Draw every figure of ``FIGURES`` for each case (default: all cases in the summary)."""
     cases = list(cases) if cases is not None else [str(c) for c in summary["case"].values]
     return [fn(summary, c, figure_path(outdir, c, name)) for c in cases for name, fn in FIGURES.items()]
+
+
+# ---- ablation and ensemble figures (issue 6) ------------------------------------------------------
+# Drawn from results/ablation.nc (dims variant, normal_gravity_scale, case, angle, spacing,
+# comparison), results/ablation_dt.nc (variant, dt_max, case, angle, spacing, comparison) and
+# results/ensemble.nc (variant, case, angle, spacing, seed, comparison + the ensemble statistics).
+_SPACING_STYLES = ("-", "--", ":", "-.")
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def _variant_colors(variants):
+    cmap = plt.get_cmap("tab10")
+    return {str(v): cmap(i % 10) for i, v in enumerate(variants)}
+
+
+def _symlog_delta_nu(ax, values, nu=1e-3):
+    """symlog y axis for delta_nu (m2/s): linear within +-1e-3 nu, logarithmic beyond."""
+    v = np.asarray(values, dtype=float)
+    if np.any(np.isfinite(v)) and np.nanmax(np.abs(v)) > 1e-2 * nu:
+        ax.set_yscale("symlog", linthresh=1e-3 * nu)
+
+
+def _nu_of(ds):
+    try:
+        import json
+        return float(json.loads(ds.attrs["config"])["physics"]["nu"])
+    except Exception:  # noqa: BLE001 - a figure without the config still draws
+        return 1e-3
+
+
+def _g_of(ds):
+    try:
+        import json
+        return float(json.loads(ds.attrs["config"])["physics"]["g"])
+    except Exception:  # noqa: BLE001
+        return 9.81
+
+
+def plot_ablation_normal_gravity(ab: xr.Dataset, case: str, path, comparison: str = "mean") -> Path:
+    """delta-nu (top row) and error (bottom row) against the normal gravity component
+    g cos(theta) * normal_gravity_scale (m/s2), one panel column per angle, one colour per variant,
+    one line style per spacing; fits on a search bound marked with a red x."""
+    s = ab.sel(case=case, comparison=comparison)
+    angles = [float(a) for a in s["angle"].values]
+    variants = [str(v) for v in s["variant"].values]
+    spacings = [float(x) for x in s["spacing"].values]
+    ngs = np.asarray(s["normal_gravity_scale"].values, dtype=float)
+    cols = _variant_colors(variants)
+    g = _g_of(ab)
+    fig, axes = plt.subplots(2, len(angles), figsize=(4.8 * len(angles), 8.0), squeeze=False)
+    bound_drawn = False
+    for c, ang in enumerate(angles):
+        gn = g * np.cos(np.radians(ang)) * ngs
+        for r, var in enumerate(("delta_nu", "error_pct")):
+            ax = axes[r, c]
+            for v in variants:
+                for k, sp in enumerate(spacings):
+                    y = s[var].sel(variant=v, angle=ang, spacing=sp).values
+                    if not np.any(np.isfinite(y)):
+                        continue
+                    ax.plot(gn, y, _SPACING_STYLES[k % 4], marker="o", ms=4, color=cols[v],
+                            label=f"{v}, l0 = {_mm(sp)}")
+                    if var == "delta_nu" and "delta_nu_at_bound" in s:
+                        b = s["delta_nu_at_bound"].sel(variant=v, angle=ang, spacing=sp).values == 1
+                        if np.any(b):
+                            ax.plot(gn[b], y[b], "x", color="red", ms=9, mew=2)
+                            bound_drawn = True
+            if var == "delta_nu":
+                ax.axhline(0.0, color="k", lw=0.8)
+                _symlog_delta_nu(ax, s[var].sel(angle=ang).values, _nu_of(ab))
+                ax.set_ylabel("viscosity variation delta-nu (m^2/s)")
+                ax.set_title(f"{_title(case)}, {ang:g} deg: delta-nu")
+            else:
+                e = s[var].sel(angle=ang).values
+                if np.any(np.isfinite(e) & (e > 0)):
+                    ax.set_yscale("log")
+                ax.set_ylabel("velocity error, NRMSE (%)")
+                ax.set_title(f"{_title(case)}, {ang:g} deg: error")
+            ax.set_xlabel("normal gravity component g cos(theta) x scale (m/s^2)")
+            ax.grid(alpha=0.3, which="both")
+    handles, labels = axes[1, 0].get_legend_handles_labels()
+    if bound_drawn:
+        handles.append(plt.Line2D([], [], ls="", marker="x", color="red", ms=9, mew=2))
+        labels.append("delta-nu fit on search bound")
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, max(1, len(labels))), fontsize=8,
+               bbox_to_anchor=(0.5, -0.01))
+    fig.suptitle(f"Scheme ablation, {_title(case)}: damping against the normal gravity "
+                 f"({comparison} comparison)")
+    fig.tight_layout(rect=(0, 0.04 + 0.02 * int(np.ceil(len(labels) / 4)), 1, 0.97))
+    return _save(fig, path)
+
+
+def plot_ablation_convergence(ab: xr.Dataset, case: str, path, comparison: str = "mean",
+                              normal_gravity_scale: float | None = None) -> Path:
+    """error against spacing on log axes, one panel per angle, one line per variant with the
+    fitted order p (error = C l0^p) in the legend; at normal_gravity_scale (default: the largest,
+    1 = the paper's gravity)."""
+    ngs_all = np.asarray(ab["normal_gravity_scale"].values, dtype=float)
+    ngs = float(ngs_all.max()) if normal_gravity_scale is None else float(normal_gravity_scale)
+    s = ab.sel(case=case, comparison=comparison).sel(normal_gravity_scale=ngs, method="nearest")
+    angles = [float(a) for a in s["angle"].values]
+    variants = [str(v) for v in s["variant"].values]
+    sp = np.asarray(s["spacing"].values, dtype=float)
+    cols = _variant_colors(variants)
+    fig, axes = plt.subplots(1, len(angles), figsize=(4.8 * len(angles), 4.6), squeeze=False)
+    for c, ang in enumerate(angles):
+        ax = axes[0, c]
+        for i, v in enumerate(variants):
+            e = s["error_pct"].sel(variant=v, angle=ang).values
+            ok = np.isfinite(e) & (e > 0)
+            if not np.any(ok):
+                continue
+            p, C = fit_order(sp, e)
+            lab = f"{v}: p = {p:.2f}" if np.isfinite(p) else f"{v}: p n/a"
+            ax.plot(sp[ok] * 1e3, e[ok], "-", marker=_MARKERS[i % len(_MARKERS)], ms=5,
+                    color=cols[v], label=lab)
+            if np.isfinite(p):
+                xs = np.array([sp[ok].min(), sp[ok].max()])
+                ax.plot(xs * 1e3, C * xs**p, ":", color=cols[v], lw=1)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("particle spacing l0 (mm)")
+        ax.set_ylabel("velocity error, NRMSE (%)")
+        ax.set_title(f"{_title(case)}, {ang:g} deg")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Scheme ablation, {_title(case)}: convergence with spacing "
+                 f"(normal_gravity_scale {ngs:g}, {comparison}; dotted: fit C l0^p)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_ablation_dt(abdt: xr.Dataset, path, comparison: str = "mean") -> Path:
+    """error against the time-step cap dt_max (log axes): rows = case, columns = angle, one line
+    per variant and spacing, with the fitted order q (error = C dt^q) in the legend."""
+    cases = [str(c) for c in abdt["case"].values]
+    angles = [float(a) for a in abdt["angle"].values]
+    variants = [str(v) for v in abdt["variant"].values]
+    spacings = [float(x) for x in abdt["spacing"].values]
+    dt = np.asarray(abdt["dt_max"].values, dtype=float)
+    cols = _variant_colors(variants)
+    fig, axes = plt.subplots(len(cases), len(angles), figsize=(4.8 * len(angles), 4.2 * len(cases)),
+                             squeeze=False)
+    for r, case in enumerate(cases):
+        for c, ang in enumerate(angles):
+            ax = axes[r, c]
+            for v in variants:
+                for k, sp in enumerate(spacings):
+                    e = abdt["error_pct"].sel(case=case, angle=ang, variant=v, spacing=sp,
+                                              comparison=comparison).values
+                    ok = np.isfinite(e) & (e > 0)
+                    if not np.any(ok):
+                        continue
+                    q, _ = fit_order(dt, e)
+                    lab = f"{v}, l0 = {_mm(sp)}: q = {q:.2f}" if np.isfinite(q) else \
+                        f"{v}, l0 = {_mm(sp)}: q n/a"
+                    ax.plot(dt[ok], e[ok], _SPACING_STYLES[k % 4], marker="o", ms=5,
+                            color=cols[v], label=lab)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("time-step cap dt_max (s)")
+            ax.set_ylabel("velocity error, NRMSE (%)")
+            ax.set_title(f"{_title(case)}, {ang:g} deg")
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
+    try:
+        import json
+        ngs = json.loads(abdt.attrs["config"])["ablation"]["dt_study"]["normal_gravity_scale"]
+        extra = f", normal_gravity_scale {float(ngs):g}"
+    except Exception:  # noqa: BLE001 - a dataset without the study config still draws
+        extra = ""
+    fig.suptitle(f"Time-step convergence ({comparison} comparison{extra}; q: fitted order in dt)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_ensemble(ens: xr.Dataset, path, var: str = "delta_nu") -> Path:
+    """Ensemble mean +- one sample standard deviation of ``var`` against spacing (error bars),
+    the members as small dots; rows = case x comparison, columns = angle, one colour per
+    variant.  For delta_nu a filled marker means its sign is beyond the spread
+    (``delta_nu_sign`` != 0), an open marker that it is not."""
+    cases = [str(c) for c in ens["case"].values]
+    angles = [float(a) for a in ens["angle"].values]
+    variants = [str(v) for v in ens["variant"].values]
+    comps = [str(c) for c in ens["comparison"].values]
+    sp = np.asarray(ens["spacing"].values, dtype=float)
+    cols = _variant_colors(variants)
+    nrow = len(cases) * len(comps)
+    fig, axes = plt.subplots(nrow, len(angles), figsize=(4.8 * len(angles), 3.8 * nrow),
+                             squeeze=False)
+    width = 0.04  # relative offset between variants on the log spacing axis
+    for i, case in enumerate(cases):
+        for j, comp in enumerate(comps):
+            r = i * len(comps) + j
+            for c, ang in enumerate(angles):
+                ax = axes[r, c]
+                sel = dict(case=case, angle=ang, comparison=comp)
+                for iv, v in enumerate(variants):
+                    off = (1.0 + width) ** (iv - (len(variants) - 1) / 2)
+                    x = sp * 1e3 * off
+                    m = ens[f"{var}_mean"].sel(variant=v, **sel).values
+                    sd = ens[f"{var}_std"].sel(variant=v, **sel).values
+                    ok = np.isfinite(m)
+                    if not np.any(ok):
+                        continue
+                    ax.errorbar(x[ok], m[ok], yerr=np.nan_to_num(sd[ok]), fmt="none",
+                                ecolor=cols[v], capsize=4, lw=1.2)
+                    members = ens[var].sel(variant=v, **sel).transpose("spacing", "seed").values
+                    for k in range(sp.size):
+                        mm = members[k][np.isfinite(members[k])]
+                        ax.plot(np.full(mm.size, x[k]), mm, ".", color=cols[v], ms=3, alpha=0.6)
+                    if var == "delta_nu" and "delta_nu_sign" in ens:
+                        sig = ens["delta_nu_sign"].sel(variant=v, **sel).values != 0
+                        ax.plot(x[ok & sig], m[ok & sig], "o", color=cols[v], ms=7,
+                                label=f"{v}: mean +- std, sign beyond spread")
+                        ax.plot(x[ok & ~sig], m[ok & ~sig], "o", mfc="white", mec=cols[v], ms=7,
+                                label=f"{v}: mean +- std, sign not beyond spread")
+                    else:
+                        ax.plot(x[ok], m[ok], "o", color=cols[v], ms=6, label=f"{v}: mean +- std")
+                if var == "delta_nu":
+                    ax.axhline(0.0, color="k", lw=0.8)
+                    ax.set_ylabel("viscosity variation delta-nu (m^2/s)")
+                else:
+                    ax.set_ylabel("velocity error, NRMSE (%)")
+                ax.set_xscale("log")
+                ax.set_xlabel("particle spacing l0 (mm)")
+                ax.set_title(f"{_title(case)}, {ang:g} deg, {comp}")
+                ax.grid(alpha=0.3, which="both")
+                ax.legend(fontsize=7)
+    n = int(ens.sizes.get("seed", 0))
+    pert = ens.attrs.get("perturbation", None)
+    what = f"{n} seeds" + (f", perturbation {float(pert):g} l0" if pert is not None else "")
+    fig.suptitle(f"Seeded-perturbation ensembles ({what}): {var} mean +- sample std, dots = members")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+ENSEMBLE_FIGURES = {"delta_nu": "ensemble_delta_nu.png", "error_pct": "ensemble_error.png"}

@@ -21,7 +21,7 @@ import time as _time
 import numpy as np
 from numba import njit, prange
 
-from . import boundaries, operators, pressure
+from . import boundaries, operators, pressure, stepper
 from .cases import Layout, build
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
@@ -39,44 +39,7 @@ _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
 _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
-          "output")
-
-
-@njit(cache=True, parallel=True)
-def _move(x, y, u, v, kind, dt):
-    for i in prange(x.shape[0]):
-        if kind[i] == FLUID:
-            x[i] += dt * u[i]
-            y[i] += dt * v[i]
-
-
-@njit(cache=True, parallel=True)
-def _correct(x, y, u, v, gx, gy, kind, dt, rho):
-    for i in prange(x.shape[0]):
-        if kind[i] == FLUID:
-            du = -dt / rho * gx[i]
-            dv = -dt / rho * gy[i]
-            u[i] += du
-            v[i] += dv
-            x[i] += dt * du
-            y[i] += dt * dv
-
-
-@njit(cache=True)
-def _health(x, y, u, v, p, kind, y_low, y_high, vmax):
-    """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
-    3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
-    for i in range(x.shape[0]):
-        if kind[i] != FLUID:
-            continue
-        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
-                and math.isfinite(v[i]) and math.isfinite(p[i])):
-            return i, 1
-        if y[i] <= y_low or y[i] >= y_high:
-            return i, 2
-        if u[i] * u[i] + v[i] * v[i] > vmax * vmax:
-            return i, 3
-    return -1, 0
+          "output", "step_fused")
 
 
 @njit(cache=True)
@@ -93,10 +56,12 @@ def _fluid_speed_max(u, v, kind):
 class Simulation:
     """An MPS run of one case: ``Simulation(params, scheme).run()`` returns the recorded profiles."""
 
-    def __init__(self, params: RunParams, scheme: Scheme | None = None, progress: bool = False):
+    def __init__(self, params: RunParams, scheme: Scheme | None = None, progress: bool = False,
+                 profile_phases: bool = False):
         self.params = params
         self.scheme = scheme or Scheme()
         self.progress = progress
+        self.profile_phases = profile_phases
         s, l0 = self.scheme, params.spacing
         self.l0 = l0
         self.lc = LatticeConstants(l0, s.re_factor)
@@ -133,7 +98,11 @@ class Simulation:
         self.nsub_used: list[int] = []
         self._xref = None
         self._amg = AMGSolver()
+        n_rows_max = int((self.kind != DUMMY).sum())
+        self._use_jacobi = (self.scheme.ppe_solver == "jacobi"
+                            or n_rows_max < 2 * self._amg.max_coarse)
         self._rebuild()
+        self.timers["neighbours"] = 0.0  # the first build also loads the compiled code
 
     # -- neighbour list -------------------------------------------------------------------------
     def _rebuild(self):
@@ -174,100 +143,132 @@ class Simulation:
         return dt, steps, nsub
 
     # -- one step ---------------------------------------------------------------------------------
-    def step(self, dt: float, nsub: int = 1):
+    def _common_args(self, dt, nsub):
         s, prm, b = self.scheme, self.params, self._buf
-        T = self.timers
-        if operators.max_displacement(self.x, self.y, self._xref, self._yref, self.Lx) > 0.5 * s.skin * self.l0:
+        return (self.start, self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode,
+                self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx, self.fy,
+                s.viscosity == "implicit", s.collision, s.collision_distance * self.l0,
+                s.collision_restitution, self.lc.n0, self.lc.count0, s.surface_beta_pnd,
+                s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
+                s.source == "mixed", s.mixed_pnd_weight, self.lc.laplacian_coef,
+                s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"])
+
+    def step(self, dt: float, nsub: int = 1):
+        """Advance one time step of length dt with nsub explicit viscous sub-steps."""
+        s, prm, b = self.scheme, self.params, self._buf
+        if operators.max_displacement(self.x, self.y, self._xref, self._yref,
+                                      self.Lx) > 0.5 * s.skin * self.l0:
             self._rebuild()
-        x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
-
+        if self.profile_phases:
+            return self._step_phased(dt, nsub)
+        T = self.timers
+        vmax = self.l0 / dt
         t0 = _time.perf_counter()
-        self._viscous(dt, nsub)
-        _move(x, y, u, v, kind, dt)
-        pairs = operators.active_pairs(x, y, kind, self.start, self.nbr, self.re, self.Lx)
-        if s.collision:
-            ps, pe, pj, pdx, pdy, pr, _, _ = pairs
-            operators.collision(ps, pe, pj, pdx, pdy, pr, x, y, u, v, kind,
-                                s.collision_distance * self.l0, s.collision_restitution, dt,
-                                b["un"], b["vn"])
-            pairs = operators.active_pairs(x, y, kind, self.start, self.nbr, self.re, self.Lx)
-        ps, pe, pj, pdx, pdy, pr, pw, pf = pairs
-        t1 = _time.perf_counter()
-        T["viscosity"] += t1 - t0
-
-        operators.particle_number_density(ps, pe, pw, kind, self.pnd, self.count)
-        boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
-                                s.surface_beta_pnd, s.surface_beta_count, self.surface)
-        t2 = _time.perf_counter()
-        T["pnd_surface"] += t2 - t1
-
-        row, nrow = pressure.unknown_rows(kind, self.surface)
-        mixed = s.source == "mixed"
-        if mixed:
-            operators.divergence(ps, pe, pj, pdx, pdy, pf, u, v, self.d_over_n0, b["divu"])
-        rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
-                                  s.relaxation, mixed, s.mixed_pnd_weight)
-        indptr, indices, data = pressure.assemble_ppe(
-            ps, pe, pj, pw, kind, row, nrow, self.lc.laplacian_coef,
-            s.compressibility * prm.rho / (dt * dt))
-        t3 = _time.perf_counter()
-        T["ppe_assembly"] += t3 - t2
-
-        sol = pressure.gather_rows(self.p, row, nrow)
-        if s.ppe_solver == "amg":
+        (start, nbr, re, Lx, lap_coef, lap_mode, wall_mode, l0, nu, dt_, nsub_, fx, fy, implicit,
+         collision, cdist, ce, n0, count0, bp, bc, pnd, count, surface, rho, gamma, mixed, mg,
+         ppe_coef, diag_extra, divu, un, vn) = self._common_args(dt, nsub)
+        if self._use_jacobi:
+            it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
+                self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
+                start, nbr, re, Lx, lap_coef, lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy,
+                implicit, collision, cdist, ce, n0, count0, bp, bc, pnd, count, surface, rho,
+                gamma, mixed, mg, ppe_coef, diag_extra, divu, un, vn, s.ppe_rtol, s.ppe_maxiter,
+                s.clip_negative_pressure, self.grad_mode, b["gx"], b["gy"], self.layout.y_low,
+                self.layout.y_high, vmax)
+            self._after_ppe(dt, it, res, nrow, vres, viters)
+            T["step_fused"] += _time.perf_counter() - t0
+        else:
+            (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
+             viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
+                                       self.normal, *self._common_args(dt, nsub))
+            t1 = _time.perf_counter()
+            sol = pressure.gather_rows(self.p, row, nrow)
             key = self.ids[pressure.row_owner(row, nrow)]
             it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
                                       s.ppe_maxiter)
-        else:
-            it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+            self._after_ppe(dt, it, res, nrow, vres, viters)
+            t2 = _time.perf_counter()
+            bad, code = stepper.correct(sol, row, self.p, s.clip_negative_pressure, ps, pe, pj,
+                                        dx, dy, f, self.kind, self.d_over_n0, self.grad_mode,
+                                        b["gx"], b["gy"], self.x, self.y, self.u, self.v, dt,
+                                        rho, Lx, self.layout.y_low, self.layout.y_high, vmax)
+            T["step_fused"] += t1 - t0 + _time.perf_counter() - t2
+            T["ppe_solve"] += t2 - t1
+        self.time += dt
+        self.step_count += 1
+        self._raise_health(bad, code, dt)
+
+    def _after_ppe(self, dt, it, res, nrow, vres, viters):
+        s = self.scheme
+        if s.viscosity == "implicit":
+            self.visc_iters.append(viters)
+            if not vres <= 1e-12:
+                raise SimulationError(
+                    f"step {self.step_count + 1} (t = {self.time + dt:.6g} s): the implicit "
+                    f"viscosity solve did not converge (relative residual {vres:.3e})")
         if not (res <= s.ppe_rtol) and nrow > 0:
             raise SimulationError(
                 f"step {self.step_count + 1} (t = {self.time + dt:.6g} s): the pressure Poisson "
                 f"equation did not converge: relative residual {res:.3e} > ppe_rtol = "
                 f"{s.ppe_rtol:g} after {it} iterations (ppe_maxiter = {s.ppe_maxiter})")
-        pressure.scatter_rows(sol, row, self.p, s.clip_negative_pressure)
         self.ppe_iters.append(it)
-        t4 = _time.perf_counter()
-        T["ppe_solve"] += t4 - t3
 
-        operators.gradient(ps, pe, pj, pdx, pdy, pf, self.p, kind, self.d_over_n0,
-                           self.grad_mode, b["gx"], b["gy"])
-        _correct(x, y, u, v, b["gx"], b["gy"], kind, dt, prm.rho)
-        boundaries.wrap_periodic(x, self.Lx)
+    def _step_phased(self, dt, nsub):
+        """The same step as ``step``, one phase per call, timing each phase (benchmarks)."""
+        s, prm, b, T = self.scheme, self.params, self._buf, self.timers
+        x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
+        t0 = _time.perf_counter()
+        vres, viters = stepper.viscous_stage(
+            x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
+            self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
+            self.fy, s.viscosity == "implicit")
+        stepper._move(x, y, u, v, kind, dt)
+        ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, self.start, self.nbr,
+                                                             self.re, self.Lx)
+        if s.collision:
+            operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind,
+                                s.collision_distance * self.l0, s.collision_restitution, dt,
+                                b["un"], b["vn"])
+            ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, self.start,
+                                                                 self.nbr, self.re, self.Lx)
+        t1 = _time.perf_counter()
+        operators.particle_number_density(ps, pe, w, kind, self.pnd, self.count)
+        boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
+                                s.surface_beta_pnd, s.surface_beta_count, self.surface)
+        t2 = _time.perf_counter()
+        row, nrow = pressure.unknown_rows(kind, self.surface)
+        mixed = s.source == "mixed"
+        if mixed:
+            operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
+        rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
+                                  s.relaxation, mixed, s.mixed_pnd_weight)
+        indptr, indices, data = pressure.assemble_ppe(ps, pe, pj, w, kind, row, nrow,
+                                                      self.lc.laplacian_coef,
+                                                      s.compressibility * prm.rho / (dt * dt))
+        t3 = _time.perf_counter()
+        sol = pressure.gather_rows(self.p, row, nrow)
+        if self._use_jacobi:
+            it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+        else:
+            key = self.ids[pressure.row_owner(row, nrow)]
+            it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
+                                      s.ppe_maxiter)
+        self._after_ppe(dt, it, res, nrow, vres, viters)
+        t4 = _time.perf_counter()
+        bad, code = stepper.correct(sol, row, self.p, s.clip_negative_pressure, ps, pe, pj, dx,
+                                    dy, f, kind, self.d_over_n0, self.grad_mode, b["gx"],
+                                    b["gy"], x, y, u, v, dt, prm.rho, self.Lx,
+                                    self.layout.y_low, self.layout.y_high, self.l0 / dt)
+        t5 = _time.perf_counter()
+        for name, t in (("viscosity", t1 - t0), ("pnd_surface", t2 - t1),
+                        ("ppe_assembly", t3 - t2), ("ppe_solve", t4 - t3),
+                        ("correction", t5 - t4)):
+            T[name] += t
         self.time += dt
         self.step_count += 1
-        self._check(dt)
-        T["correction"] += _time.perf_counter() - t4
+        self._raise_health(bad, code, dt)
 
-    def _viscous(self, dt, nsub):
-        """Explicit stage: viscosity and body force on the fluid velocities (positions fixed)."""
-        s, prm = self.scheme, self.params
-        ps, pe, pj, _, _, pr, pw, _ = operators.active_pairs(self.x, self.y, self.kind, self.start,
-                                                             self.nbr, self.re, self.Lx)
-        fidx, indptr, indices, a, diag = pressure.viscous_operator(
-            ps, pe, pj, pr, pw, self.y, self.kind, self.plane, self.normal, self.re,
-            self.lap_coef, self.lap_mode, self.wall_mode, self.l0)
-        uf, vf = self.u[fidx], self.v[fidx]
-        if s.viscosity == "explicit":
-            pressure.explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, prm.nu,
-                                               dt / nsub, nsub, self.fx, self.fy)
-        else:
-            ip, ind, dat = pressure.implicit_viscous_matrix(indptr, indices, a, diag, prm.nu * dt)
-            for comp, f in ((uf, self.fx), (vf, self.fy)):
-                rhs = comp + dt * f
-                it, res = pressure.pcg(ip, ind, dat, rhs, comp, 1e-12, 1000)
-                if not res <= 1e-12:
-                    raise SimulationError(
-                        f"step {self.step_count + 1}: the implicit viscosity solve did not "
-                        f"converge (relative residual {res:.3e} after {it} iterations)")
-                self.visc_iters.append(it)
-        self.u[fidx] = uf
-        self.v[fidx] = vf
-
-    def _check(self, dt):
-        vmax = self.l0 / dt  # a fluid particle may not move more than l0 in one step
-        i, code = _health(self.x, self.y, self.u, self.v, self.p, self.kind, self.layout.y_low,
-                          self.layout.y_high, vmax)
+    def _raise_health(self, i, code, dt):
         if code == 0:
             return
         where = (f"step {self.step_count} (t = {self.time:.6g} s), particle {int(self.ids[i])} "

@@ -105,6 +105,8 @@ def _set_attrs(ds: xr.Dataset) -> xr.Dataset:
         "spacing": ("m", "initial particle distance l0"),
         "y": ("m", "nominal height j l0 of fluid layer j"),
         "normal_gravity_scale": ("1", "factor on the gravity component normal to the flow"),
+        "dt_max": ("s", "time-step cap (Scheme option dt_max)"),
+        "seed": ("1", "seed of the initial random displacement of the fluid particles"),
     }
     for name, (units, long_name) in coords.items():
         if name in ds.coords:
@@ -117,6 +119,8 @@ def _set_attrs(ds: xr.Dataset) -> xr.Dataset:
         )
     if "case" in ds.coords:
         ds["case"].attrs["long_name"] = "benchmark case"
+    if "variant" in ds.coords:
+        ds["variant"].attrs["long_name"] = "scheme variant (name of a set of Scheme options)"
     return ds
 
 
@@ -486,3 +490,185 @@ def tables(summary: xr.Dataset, outdir) -> list[Path]:
 def config_json(config: dict) -> str:
     """Canonical JSON of a configuration mapping (for attributes and params)."""
     return json.dumps(config, sort_keys=True, default=str)
+
+
+# ---- ablation and ensemble (issue 6) ------------------------------------------------------------
+ABLATION_TABLE_VARS = {"error_pct": "%.4g", "delta_nu": "%.4e", "delta_nu_at_bound": None}
+ABLATION_ROWS = ("variant", "normal_gravity_scale", "dt_max", "case", "angle", "spacing", "seed",
+                 "comparison")
+
+
+def wide_table(ds: xr.Dataset, var: str, column_dim: str = "spacing",
+               rows: Sequence[str] | None = None) -> pd.DataFrame:
+    """``ds[var]`` as a wide table: one column per ``column_dim`` value, rows = the other dims.
+
+    ``rows`` orders the row dims (dims of ``var`` not listed follow in dataset order).  Column
+    names are ``{column_dim}={value:g} {units}``; float row labels are written ``f"{x:g}"``.
+    """
+    da = ds[var]
+    if column_dim not in da.dims:
+        raise ValueError(f"{var!r} has no dimension {column_dim!r} (dims: {da.dims})")
+    other = [d for d in da.dims if d != column_dim]
+    order = [d for d in (rows or ABLATION_ROWS) if d in other]
+    order += [d for d in other if d not in order]
+    df = da.transpose(*order, column_dim).to_dataframe(name=var)[var].unstack(column_dim)
+    if var == "delta_nu_at_bound":
+        df = df.astype("Int8").where(df >= 0)
+    unit = ds[column_dim].attrs.get("units", "")
+    df.columns = [f"{column_dim}={_label(c)}{(' ' + unit) if unit else ''}" for c in df.columns]
+    df = df.reset_index()
+    for d in order:
+        if df[d].dtype.kind == "f":
+            df[d] = df[d].map(_label)
+    return df
+
+
+def ablation_tables(ds: xr.Dataset, outdir, prefix: str = "ablation",
+                    column_dim: str = "spacing", order_dim: str | None = "spacing") -> list[Path]:
+    """Write ``{prefix}_{var}.csv`` for error_pct, delta_nu, delta_nu_at_bound (atomically).
+
+    Rows: variant, normal_gravity_scale (or dt_max), case, angle, comparison; one column per
+    ``column_dim`` value.  With ``order_dim`` (a dim of ``ds``), ``{prefix}_convergence_order.csv``
+    is added: the fitted order p of error_pct ~ C x^p over ``order_dim`` (one column ``order_p``).
+    Returns the paths written.
+    """
+    outdir = Path(outdir)
+    paths = []
+    for var, fmt in ABLATION_TABLE_VARS.items():
+        df = wide_table(ds, var, column_dim)
+        text = df.to_csv(index=False, float_format=fmt) if fmt else df.to_csv(index=False)
+        paths.append(_io.write_text_atomic(text, outdir / f"{prefix}_{var}.csv"))
+    if order_dim is not None and order_dim in ds.dims:
+        p = convergence_orders(ds, order_dim)
+        rows = [d for d in ABLATION_ROWS if d in p.dims]
+        df = p.transpose(*rows).to_dataframe(name="order_p")["order_p"].reset_index()
+        for d in rows:
+            if df[d].dtype.kind == "f":
+                df[d] = df[d].map(_label)
+        paths.append(_io.write_text_atomic(df.to_csv(index=False, float_format="%.3f"),
+                                           outdir / f"{prefix}_convergence_order.csv"))
+    return paths
+
+
+def convergence_orders(ds: xr.Dataset, dim: str = "spacing", var: str = "error_pct") -> xr.DataArray:
+    """Order p of the least-squares fit ``log var = log C + p log dim`` along ``dim`` (NaN when
+    fewer than two positive points), for every combination of the other dims."""
+    da = ds[var]
+    other = [d for d in da.dims if d != dim]
+    x = np.asarray(ds[dim].values, dtype=float)
+    st = da.transpose(*other, dim)
+    flat = st.values.reshape(-1, x.size)
+    p = np.array([fit_order(x, row)[0] for row in flat]).reshape(st.shape[:-1])
+    out = xr.DataArray(p, dims=other, coords={d: st[d] for d in other})
+    out.attrs.update(units="1", long_name=f"fitted order p of {var} ~ C {dim}^p")
+    return out
+
+
+SIGN_FLAGS = dict(flag_values=np.array([-1, 0, 1], dtype="i1"),
+                  flag_meanings="negative_beyond_spread not_beyond_spread positive_beyond_spread")
+
+
+def sign_verdict(values, axis: int = -1, k: float = 2.0):
+    """Whether the sign of an ensemble mean is beyond its spread, along ``axis``.
+
+    With the n finite members x_i, mean m and sample standard deviation s (ddof = 1), the sign
+    is *beyond the spread* when n >= 2, ``|m| > k s / sqrt(n)`` (k = 2: about a 95 % interval of
+    the mean) **and** every member has the sign of m.  Returns ``(verdict, n, m, s)`` with
+    verdict = sign(m) (+1 / -1, int8) where that holds, else 0.
+    """
+    x = np.moveaxis(np.asarray(values, dtype=float), axis, -1)
+    ok = np.isfinite(x)
+    n = ok.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m = np.where(n > 0, np.nansum(x, axis=-1) / np.maximum(n, 1), np.nan)
+        dev2 = np.nansum((x - m[..., None]) ** 2, axis=-1)
+        s = np.where(n > 1, np.sqrt(dev2 / np.maximum(n - 1, 1)), np.nan)
+        sm = np.sign(m)
+        same = np.all(~ok | (np.sign(x) == sm[..., None]), axis=-1)
+        beyond = (n >= 2) & (sm != 0) & same & (np.abs(m) > k * s / np.sqrt(np.maximum(n, 1)))
+    verdict = np.where(beyond, sm, 0).astype("i1")
+    return verdict, n.astype("i4"), m, s
+
+
+def ensemble_stats(collected: xr.Dataset, dim: str = "seed",
+                   variables: Sequence[str] = ("error_pct", "delta_nu", "delta_nu_rel"),
+                   k: float = 2.0) -> xr.Dataset:
+    """Add the ensemble statistics over ``dim`` to a collected dataset (``collect(..., dims)``
+    with ``dim`` among the dims): for each of ``variables`` ``{v}_mean``, ``{v}_std`` (sample,
+    ddof = 1), ``{v}_min``, ``{v}_max``; ``n_members`` (finite delta_nu per cell);
+    ``delta_nu_sem = delta_nu_std / sqrt(n)``; ``delta_nu_any_at_bound``; and the verdict
+    ``delta_nu_sign`` of :func:`sign_verdict` (+1/-1: the sign of delta_nu is beyond the spread,
+    0: it is not).  The per-member values stay in the dataset with their ``dim`` dimension.
+    """
+    ds = collected.copy()
+    if dim not in ds.dims:
+        raise ValueError(f"ensemble_stats: the dataset has no dimension {dim!r}")
+    for v in variables:
+        da = ds[v]
+        units = da.attrs.get("units", "")
+        name = da.attrs.get("long_name", v)
+        for stat, fn in (("mean", lambda a: a.mean(dim, skipna=True)),
+                         ("std", lambda a: a.std(dim, ddof=1, skipna=True)),
+                         ("min", lambda a: a.min(dim, skipna=True)),
+                         ("max", lambda a: a.max(dim, skipna=True))):
+            out = fn(da)
+            out.attrs = {"units": units, "long_name": f"ensemble {stat} over {dim} of: {name}"}
+            if stat == "std":
+                out.attrs["long_name"] += " (sample standard deviation, ddof=1)"
+            ds[f"{v}_{stat}"] = out
+    dn = ds["delta_nu"]
+    other = [d for d in dn.dims if d != dim]
+    verdict, n, _, s = sign_verdict(dn.transpose(*other, dim).values, axis=-1, k=k)
+    ds["n_members"] = (tuple(other), n, {"units": "1",
+                                         "long_name": f"ensemble members ({dim}s) with a finite delta_nu"})
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sem = s / np.sqrt(np.maximum(n, 1))
+    ds["delta_nu_sem"] = (tuple(other), sem, {
+        "units": dn.attrs.get("units", "m2 s-1"),
+        "long_name": "standard error of the ensemble mean of delta_nu: std / sqrt(n)"})
+    ds["delta_nu_sign"] = (tuple(other), verdict, {
+        "units": "1",
+        "long_name": (f"sign of delta_nu beyond the ensemble spread: sign(mean) if n >= 2, "
+                      f"|mean| > {k:g} std/sqrt(n) and every {dim} has that sign; else 0"),
+        **SIGN_FLAGS})
+    if "delta_nu_at_bound" in ds:
+        b = (ds["delta_nu_at_bound"] == 1).any(dim).astype("i1")
+        b.attrs = {"units": "1", "long_name": f"1 if any {dim}'s delta_nu fit ended on a search bound"}
+        ds["delta_nu_any_at_bound"] = b
+    ds.attrs.update(
+        ensemble_dim=dim, verdict_k=float(k),
+        verdict=(f"delta_nu_sign = sign(mean) where n >= 2, |mean| > {k:g} std/sqrt(n) (std with "
+                 f"ddof=1) and all {dim}s share that sign; 0 = not beyond the ensemble spread"),
+    )
+    return ds
+
+
+ENSEMBLE_COLUMNS = ("n_members",
+                    "error_pct_mean", "error_pct_std", "error_pct_min", "error_pct_max",
+                    "delta_nu_mean", "delta_nu_std", "delta_nu_sem", "delta_nu_min",
+                    "delta_nu_max", "delta_nu_sign", "delta_nu_any_at_bound")
+
+
+def ensemble_table(ens: xr.Dataset, dim: str = "seed") -> pd.DataFrame:
+    """The ensemble statistics as one long table: rows variant, case, angle, spacing,
+    comparison; columns :data:`ENSEMBLE_COLUMNS` and the member values ``delta_nu[{dim}=k]``."""
+    rows = [d for d in ("variant", "case", "angle", "spacing", "comparison") if d in ens["delta_nu_mean"].dims]
+    rows += [d for d in ens["delta_nu_mean"].dims if d not in rows]
+    cols = [c for c in ENSEMBLE_COLUMNS if c in ens]
+    df = ens[cols].transpose(*rows).to_dataframe()[cols]
+    members = ens["delta_nu"].transpose(*rows, dim).to_dataframe(name="delta_nu")["delta_nu"].unstack(dim)
+    members.columns = [f"delta_nu[{dim}={_label(c)}]" for c in members.columns]
+    df = df.join(members).reset_index()
+    for d in rows:
+        if df[d].dtype.kind == "f":
+            df[d] = df[d].map(_label)
+    for c in ("n_members", "delta_nu_sign", "delta_nu_any_at_bound"):
+        if c in df:
+            df[c] = df[c].astype("Int64")
+    return df
+
+
+def write_ensemble_table(ens: xr.Dataset, path, dim: str = "seed") -> Path:
+    """:func:`ensemble_table` written to ``path`` as CSV (atomically)."""
+    df = ensemble_table(ens, dim)
+    return _io.write_text_atomic(df.to_csv(index=False, float_format="%.5g"), path)

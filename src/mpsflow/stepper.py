@@ -1,0 +1,141 @@
+"""One MPS step (paper §2.3) fused into a few compiled calls.
+
+``predict`` does the explicit stage and builds the PPE (viscosity + body force, provisional
+positions, particle number density, free surface, matrix and source); ``correct`` applies the
+solved pressure (gradient, velocity and position correction, periodic wrap, health check).  With
+the Jacobi-CG solver ``step_jacobi`` runs the whole step in one call, so small problems pay no
+Python overhead per step.  The numerics are those of the phase-by-phase path in ``solver.py``
+(kept for timing each phase); the tests check the two agree bitwise.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from . import boundaries, operators, pressure
+from .kernels import FLUID
+
+
+@njit(cache=True, parallel=True)
+def _move(x, y, u, v, kind, dt):
+    for i in prange(x.shape[0]):
+        if kind[i] == FLUID:
+            x[i] += dt * u[i]
+            y[i] += dt * v[i]
+
+
+@njit(cache=True, parallel=True)
+def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
+    for i in prange(x.shape[0]):
+        if kind[i] == FLUID:
+            du = -dt / rho * gx[i]
+            dv = -dt / rho * gy[i]
+            u[i] += du
+            v[i] += dv
+            x[i] += dt * du
+            y[i] += dt * dv
+
+
+@njit(cache=True)
+def health(x, y, u, v, p, kind, y_low, y_high, vmax):
+    """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
+    3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
+    for i in range(x.shape[0]):
+        if kind[i] != FLUID:
+            continue
+        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
+                and math.isfinite(v[i]) and math.isfinite(p[i])):
+            return i, 1
+        if y[i] <= y_low or y[i] >= y_high:
+            return i, 2
+        if u[i] * u[i] + v[i] * v[i] > vmax * vmax:
+            return i, 3
+    return -1, 0
+
+
+@njit(cache=True)
+def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
+                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit):
+    """u* = u^n + dt (nu <lap u> + F) at fixed positions; returns the implicit solver's
+    (worst relative residual, total iterations) (0, 0 when explicit)."""
+    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, r, w, y, kind, plane, normal,
+                                                    re, lap_coef, lap_mode, wall_mode, l0)
+    uf = u[fidx]
+    vf = v[fidx]
+    worst = 0.0
+    iters = 0
+    if implicit:
+        mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt)
+        for comp in range(2):
+            sol = uf if comp == 0 else vf
+            rhs = sol + dt * (fx if comp == 0 else fy)
+            it, res = pressure.pcg(mip, mind, mdat, rhs, sol, 1e-12, 1000)
+            iters += it
+            if res > worst:
+                worst = res
+    else:
+        pressure.explicit_viscous_substeps(ip, ind, a, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
+    u[fidx] = uf
+    v[fidx] = vf
+    return worst, iters
+
+
+@njit(cache=True)
+def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
+            l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
+            beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
+            diag_extra, divu, un, vn):
+    """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system."""
+    vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
+                                 lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit)
+    _move(x, y, u, v, kind, dt)
+    ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    if collision:
+        operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
+                            vn)
+        ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    operators.particle_number_density(ps, pe, w, kind, pnd, count)
+    boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
+    row, nrow = pressure.unknown_rows(kind, surface)
+    if mixed:
+        operators.divergence(ps, pe, pj, dx, dy, f, u, v, 2.0 / n0, divu)
+    rhs = pressure.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
+    indptr, indices, data = pressure.assemble_ppe(ps, pe, pj, w, kind, row, nrow, ppe_coef,
+                                                  diag_extra)
+    return (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres, viters)
+
+
+@njit(cache=True)
+def correct(sol, row, p, clip, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode, gx, gy, x, y,
+            u, v, dt, rho, Lx, y_low, y_high, vmax):
+    """Pressure to particles: gradient, corrector, wrap; returns the health check."""
+    pressure.scatter_rows(sol, row, p, clip)
+    operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
+    _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
+    boundaries.wrap_periodic(x, Lx)
+    return health(x, y, u, v, p, kind, y_low, y_high, vmax)
+
+
+@njit(cache=True)
+def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
+                wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
+                count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
+                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, rtol, maxiter, clip, grad_mode,
+                gx, gy, y_low, y_high, vmax):
+    """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
+    number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
+    (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
+     viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
+                       wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
+                       coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
+                       mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn)
+    sol = pressure.gather_rows(p, row, nrow)
+    it, res = pressure.pcg(indptr, indices, data, rhs, sol, rtol, maxiter)
+    if not (res <= rtol) and nrow > 0:
+        return it, res, nrow, vres, viters, -1, 0
+    bad, code = correct(sol, row, p, clip, ps, pe, pj, dx, dy, f, kind, 2.0 / n0, grad_mode, gx,
+                        gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
+    return it, res, nrow, vres, viters, bad, code
