@@ -28,3 +28,10 @@ def test_washboard_force_scales_with_normal_gravity(gradient, pattern):
 def test_bad_pattern():
     with pytest.raises(ValueError, match="pattern"):
         washboard_force("pmin", [0.1], pattern="zigzag")
+
+
+def test_washboard_force_does_not_shrink_with_spacing():
+    """The force per unit mass is set by g_n, not l0: refining the particles does not cure it."""
+    coarse = washboard_force("pmin", SHIFTS, l0=1e-3, pattern="alternate")
+    fine = washboard_force("pmin", SHIFTS, l0=2e-4, pattern="alternate")
+    np.testing.assert_allclose(fine, coarse, rtol=1e-9, atol=1e-12)
