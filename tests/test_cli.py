@@ -1,0 +1,168 @@
+"""`mpsflow simulate` refuses bad input before any compute (issue 5, item 1).
+
+Every case must exit with status 2 and print ONE line that names the key, the bad value and what is
+allowed, with no traceback, and leave no output file and no output directory behind.  Most cases run
+in-process through ``mpsflow.cli.main`` (fast); a few go through the installed entry point.
+"""
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from mpsflow.cli import main
+
+BASE = ["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.001", "--quiet"]
+
+
+def _argv(extra, out):
+    """BASE with ``extra`` (later options win in argparse) and --out unless extra sets it."""
+    argv = BASE + list(extra)
+    if "--out" not in extra:
+        argv += ["--out", str(out)]
+    return argv
+
+
+# (id, extra arguments, substrings the message must contain: the key, the value, what is allowed)
+CASES = [
+    ("angle-too-large", ["--angle", "95"], ["angle", "95", "(0.0, 90.0)"]),
+    ("angle-zero", ["--angle", "0"], ["angle", "0.0", "(0.0, 90.0)"]),
+    ("angle-negative", ["--angle", "-5"], ["angle", "-5", "(0.0, 90.0)"]),
+    ("angle-nan", ["--angle", "nan"], ["angle", "nan", "finite"]),
+    ("angle-not-a-number", ["--angle", "five"], ["--angle", "five", "float"]),
+    ("spacing-negative", ["--spacing", "-0.001"], ["spacing", "-0.001", "> 0"]),
+    ("spacing-zero", ["--spacing", "0"], ["spacing", "0.0", "> 0"]),
+    ("spacing-inf", ["--spacing", "inf"], ["spacing", "inf", "finite"]),
+    ("spacing-not-dividing-L", ["--spacing", "0.0007"], ["spacing", "0.0007", "L", "integer ratio"]),
+    ("too-few-layers", ["--spacing", "0.004"], ["spacing", "0.004", "3 particle layers", "at least 4"]),
+    ("L-not-multiple", ["--set", "L=0.0125"], ["spacing", "L=0.0125", "integer ratio"]),
+    ("t_end-zero", ["--t-end", "0"], ["t_end", "0.0", "> 0"]),
+    ("t_end-negative", ["--t-end", "-1"], ["t_end", "-1", "> 0"]),
+    ("t_end-inf", ["--t-end", "inf"], ["t_end", "inf", "finite"]),
+    ("interval-longer-than-run", ["--t-end", "0.5", "--output-interval", "1"],
+     ["output_interval", "1.0", "t_end=0.5", "<= t_end"]),
+    ("interval-default-longer-than-run", ["--t-end", "0.005"],
+     ["output_interval", "0.01", "t_end=0.005"]),
+    ("t_end-not-multiple", ["--t-end", "0.105", "--output-interval", "0.01"],
+     ["t_end", "0.105", "whole multiple", "output_interval"]),
+    ("interval-zero", ["--output-interval", "0"], ["output_interval", "0.0", "> 0"]),
+    ("nu-negative", ["--set", "nu=-1e-3"], ["nu", "-0.001", "> 0"]),
+    ("nu-zero", ["--set", "nu=0"], ["nu", "0.0", "> 0"]),
+    ("nu-nan", ["--set", "nu=nan"], ["nu", "nan", "finite"]),
+    ("rho-zero", ["--set", "rho=0"], ["rho", "0.0", "> 0"]),
+    ("rho-negative", ["--set", "rho=-1000"], ["rho", "-1000", "> 0"]),
+    ("g-negative", ["--set", "g=-9.81"], ["g", "-9.81", ">= 0"]),
+    ("unknown-key", ["--set", "nux=1e-3"], ["nux", "did you mean 'nu'", "allowed"]),
+    ("unknown-key-far", ["--set", "zzz=1"], ["zzz", "allowed", "ppe_solver"]),
+    ("set-without-equals", ["--set", "ppe_maxiter"], ["ppe_maxiter", "key=value"]),
+    ("set-duplicate", ["--set", "nu=1e-3", "--set", "nu=2e-3"], ["nu", "2e-3", "at most once"]),
+    ("set-own-option", ["--set", "t_end=1"], ["t_end", "--t-end"]),
+    ("int-not-a-number", ["--set", "ppe_maxiter=abc"], ["ppe_maxiter", "abc", "type int"]),
+    ("int-given-float", ["--set", "ppe_maxiter=1.5"], ["ppe_maxiter", "1.5", "type int"]),
+    ("int-zero", ["--set", "ppe_maxiter=0"], ["ppe_maxiter", "0", ">= 1"]),
+    ("seed-negative", ["--set", "seed=-1"], ["seed", "-1", ">= 0"]),
+    ("bool-bad", ["--set", "collision=maybe"], ["collision", "maybe", "type bool"]),
+    ("float-bad", ["--set", "relaxation=high"], ["relaxation", "high", "type float"]),
+    ("float-out-of-range", ["--set", "courant=2"], ["courant", "2.0", "(0.0, 1.0]"]),
+    ("dt_max-inf", ["--set", "dt_max=inf"], ["dt_max", "inf", "finite"]),
+    ("gradient-unknown", ["--set", "gradient=foo"], ["gradient", "foo", "pmin", "corrected"]),
+    ("ppe_solver-unknown", ["--set", "ppe_solver=lu"], ["ppe_solver", "lu", "amg", "jacobi"]),
+    ("viscosity-unknown", ["--set", "viscosity=semi"], ["viscosity", "semi", "implicit"]),
+    ("case-unknown", ["--case", "couette"], ["--case", "couette", "poiseuille", "falling_film"]),
+    ("periodic-box-too-short", ["--set", "periodic_length=0.003"],
+     ["periodic_length", "0.003", "3 neighbour-search cells"]),
+    ("re_factor-too-large-for-box", ["--set", "re_factor=4.9"],
+     ["periodic_length", "re_factor=4.9", "3 neighbour-search cells"]),
+    ("re_factor-out-of-range", ["--set", "re_factor=6"], ["re_factor", "6.0", "(1.0, 5.0)"]),
+    ("threads-zero", ["--threads", "0"], ["--threads", "0", ">= 1"]),
+    ("threads-too-many", ["--threads", "100000"], ["--threads", "100000", "[1, "]),
+    ("threads-not-int", ["--threads", "two"], ["--threads", "two", "int"]),
+    ("out-not-nc", ["--out", "{tmp}/results/run.txt"], ["--out", "run.txt", ".nc"]),
+    ("out-is-directory", ["--out", "{tmp}/adir.nc"], ["--out", "adir.nc", "directory"]),
+    ("out-under-a-file", ["--out", "{tmp}/afile/results/run.nc"],
+     ["--out", "afile", "is a file, not a directory"]),
+    ("out-missing", ["--out"], ["--out", "expected one argument"]),
+]
+
+
+def _prepare(tmp_path, extra):
+    (tmp_path / "adir.nc").mkdir()
+    (tmp_path / "afile").write_text("not a directory\n")
+    return [a.replace("{tmp}", str(tmp_path)) for a in extra]
+
+
+def _snapshot(tmp_path):
+    return sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+
+
+def _run_inprocess(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        rc = exc.code
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+@pytest.mark.parametrize("extra,expect", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_bad_input_exits_2_with_one_message(tmp_path, capsys, monkeypatch, extra, expect):
+    monkeypatch.chdir(tmp_path)
+    extra = _prepare(tmp_path, extra)
+    before = _snapshot(tmp_path)
+    out = tmp_path / "results" / "runs" / "run.nc"
+    if extra == ["--out"]:
+        argv = BASE + ["--out"]
+    else:
+        argv = _argv(extra, out)
+    rc, stdout, err = _run_inprocess(argv, capsys)
+    assert rc == 2, (rc, err)
+    assert "Traceback" not in err and "Traceback" not in stdout
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    message = lines[-1]
+    assert message.startswith("mpsflow: error:"), err
+    # one message: the error line (argparse may print its usage line before it)
+    assert all(ln.startswith("usage:") or ln.startswith(" ") for ln in lines[:-1]), err
+    for part in expect:
+        assert part in message, f"{part!r} not in {message!r}"
+    assert not out.exists()
+    assert not (tmp_path / "results").exists(), "an output directory was created"
+    assert _snapshot(tmp_path) == before, "something was written"
+    assert not list(tmp_path.rglob("*.nc.*")), "a temporary file was left"
+
+
+def test_at_least_fifteen_cases():
+    assert len(CASES) >= 15
+
+
+def _entry_point():
+    exe = shutil.which("mpsflow")
+    return [exe] if exe else [sys.executable, "-m", "mpsflow"]
+
+
+@pytest.mark.parametrize("extra,expect", [
+    (["--angle", "95"], ["angle", "95", "(0.0, 90.0)"]),
+    (["--set", "gradient=foo"], ["gradient", "foo", "pmin"]),
+    (["--out", "/proc/mpsflow-no-such-dir/run.nc"], ["--out", "cannot write there"]),
+], ids=["angle", "scheme-choice", "out-uncreatable"])
+def test_real_entry_point(tmp_path, extra, expect):
+    if "/proc/" in " ".join(extra) and not os.path.isdir("/proc"):
+        pytest.skip("needs /proc")
+    out = tmp_path / "results" / "run.nc"
+    res = subprocess.run(_entry_point() + _argv(extra, out), capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("mpsflow: error:"), res.stderr
+    for part in expect:
+        assert part in lines[0]
+    assert not out.exists() and not (tmp_path / "results").exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_options_lists_every_option(capsys):
+    assert main(["options"]) == 0
+    text = capsys.readouterr().out
+    for key in ("spacing", "t_end", "ppe_maxiter", "gradient", "collision"):
+        assert f"  {key} = " in text
