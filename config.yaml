@@ -27,11 +27,42 @@ analysis:
   delta_nu_bounds: [0.02, 50.0]   # delta-nu fit search interval, multiples of nu
   y_position: mean         # compare at each layer's measured mean height (or: nominal)
 
-# Scheme ablation (issue 6): `snakemake -j2 ablation` -> results/ablation.nc.
+# Scheme ablation (issue 6): `snakemake -j2 ablation` -> results/ablation.nc, ablation_dt.nc,
+# results/tables/ablation_*.csv, results/figures/ablation_*.png (docs/pipeline.md).
 # Each variant's options are merged over `scheme`; an empty `variants` makes the target a no-op.
 ablation:
-  variants: {}
+  variants:
+    paper_default: {}                                 # package defaults: gradient pmin, source pnd
+    paper_gradient: {gradient: paper}                 # Eq. 5 as printed, P_j - P_i
+    corrected: {gradient: corrected}
+    mixed_source: {source: mixed}
+    mixed_corrected: {gradient: corrected, source: mixed}
+    consistent: {gradient: corrected, source: mixed, wall_velocity: mirror}
   normal_gravity_scales: [0, 0.25, 0.5, 1]
   cases: [poiseuille, falling_film]
   angles: [2, 5, 15]
   spacings: [0.001, 0.0005]
+  timing:                  # overrides `timing` for the ablation (keys left out: from `timing`)
+    poiseuille:   {t_end: 2.0, t_compare: 2.0, mean_window: 1.0, output_interval: 0.01}
+    falling_film: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01}
+  dt_study:                # time-step convergence: these variants at every dt_max -> results/ablation_dt.nc
+    variants: [paper_default, consistent]
+    dt_max: [2.0e-4, 1.0e-4, 5.0e-5]
+    normal_gravity_scale: 1.0
+    cases: [poiseuille, falling_film]
+    angles: [2, 15]
+    spacings: [0.0005]
+
+# Seeded-perturbation ensembles (issue 6 item 3): `snakemake -j2 ensemble` -> results/ensemble.nc,
+# results/tables/ensemble.csv, results/figures/ensemble_*.png.  Timing: the main study's `timing`
+# unless overridden here.  Add 0.0002 to `spacings` for the finest grid (expensive), or the
+# consistent scheme to `variants`: consistent: {gradient: corrected, source: mixed, wall_velocity: mirror}
+ensemble:
+  variants:
+    paper_default: {}
+  seeds: [0, 1, 2, 3, 4]
+  perturbation: 0.01       # fraction of l0
+  cases: [poiseuille, falling_film]
+  angles: [2, 5]
+  spacings: [0.001, 0.0008, 0.0005]
+  timing: {}

@@ -93,21 +93,20 @@ def build_options(args) -> tuple[RunParams, Scheme]:
 
 def _cmd_simulate(args):
     params, scheme = build_options(args)
-    if args.threads is not None and args.threads < 1:
+    if args.threads < 1:
         raise ConfigError(f"--threads={args.threads!r} must be an integer >= 1")
     out = check_out(args.out)
     # libgomp (numba's 'omp' threading layer) spins idle threads by default; on a shared or
     # oversubscribed machine that makes 2-thread runs ~15x slower (docs/reliability.md).  Must be
     # set before the first parallel kernel loads the library; an explicit setting wins.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    if args.threads is not None:
-        import numba
+    import numba  # one thread unless asked: at these sizes a parallel launch costs more than it saves
 
-        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
-            raise ConfigError(
-                f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
-                f"(NUMBA_NUM_THREADS)")
-        numba.set_num_threads(args.threads)
+    if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
+        raise ConfigError(
+            f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
+            f"(NUMBA_NUM_THREADS)")
+    numba.set_num_threads(args.threads)
     from .io import write_netcdf_atomic
     from .solver import Simulation, SimulationError
 
@@ -154,7 +153,9 @@ def make_parser():
     s.add_argument("--output-interval", type=float, default=None, help="profile interval in s")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="any run or scheme option (see `mpsflow options`); repeatable")
-    s.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
+    s.add_argument("--threads", type=int, default=1,
+                   help="numba threads (default 1: the paper's cases are too small to gain from "
+                        "more; use 2+ for boxes of tens of thousands of particles)")
     s.add_argument("--quiet", action="store_true", help="no progress messages")
     s.add_argument("--out", required=True, help="output .nc file (written atomically)")
     s.set_defaults(func=_cmd_simulate)

@@ -46,6 +46,15 @@ def provenance(config: dict | None = None) -> dict:
     return attrs
 
 
+def _publish(tmp: str, path: Path) -> None:
+    """Give the finished temporary file the usual permissions (mkstemp makes it 0600) and move it
+    into place in one rename."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
 def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``ds`` to a temporary file beside ``path`` and rename it into place when complete.
 
@@ -59,7 +68,7 @@ def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
         ds.to_netcdf(tmp, engine="netcdf4")
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        _publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -77,7 +86,7 @@ def write_text_atomic(text: str, path: str | os.PathLike) -> Path:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        _publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -234,10 +234,25 @@ def make_figures(summary: xr.Dataset, outdir, cases=None) -> list[Path]:
 
 # ---- ablation and ensemble figures (issue 6) ------------------------------------------------------
 # Drawn from results/ablation.nc (dims variant, normal_gravity_scale, case, angle, spacing,
-# comparison), results/ablation_dt.nc (variant, dt_max, case, angle, spacing, comparison) and
+# comparison), results/ablation_dt.nc (variant, scheme_dt_max, case, angle, spacing, comparison) and
 # results/ensemble.nc (variant, case, angle, spacing, seed, comparison + the ensemble statistics).
 _SPACING_STYLES = ("-", "--", ":", "-.")
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def _plain_ticks(ax, which="xy"):
+    """Plain-number tick labels (0.5, 2, 10) on the log axes of ``ax`` instead of 10^x forms."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    for name in which:
+        axis = ax.xaxis if name == "x" else ax.yaxis
+        scale = ax.get_xscale() if name == "x" else ax.get_yscale()
+        if scale != "log":
+            continue
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(fmt)
+        axis.set_minor_formatter(NullFormatter())
 
 
 def _variant_colors(variants):
@@ -306,6 +321,7 @@ def plot_ablation_normal_gravity(ab: xr.Dataset, case: str, path, comparison: st
                 e = s[var].sel(angle=ang).values
                 if np.any(np.isfinite(e) & (e > 0)):
                     ax.set_yscale("log")
+                    _plain_ticks(ax, "y")
                 ax.set_ylabel("velocity error, NRMSE (%)")
                 ax.set_title(f"{_title(case)}, {ang:g} deg: error")
             ax.set_xlabel("normal gravity component g cos(theta) x scale (m/s^2)")
@@ -351,6 +367,7 @@ def plot_ablation_convergence(ab: xr.Dataset, case: str, path, comparison: str =
                 ax.plot(xs * 1e3, C * xs**p, ":", color=cols[v], lw=1)
         ax.set_xscale("log")
         ax.set_yscale("log")
+        _plain_ticks(ax)
         ax.set_xlabel("particle spacing l0 (mm)")
         ax.set_ylabel("velocity error, NRMSE (%)")
         ax.set_title(f"{_title(case)}, {ang:g} deg")
@@ -363,45 +380,60 @@ def plot_ablation_convergence(ab: xr.Dataset, case: str, path, comparison: str =
 
 
 def plot_ablation_dt(abdt: xr.Dataset, path, comparison: str = "mean") -> Path:
-    """error against the time-step cap dt_max (log axes): rows = case, columns = angle, one line
-    per variant and spacing, with the fitted order q (error = C dt^q) in the legend."""
+    """Time-step study: error (top row of each case) and delta-nu (bottom row) against the
+    time-step cap dt_max, columns = angle, one colour per variant and one line style per spacing.
+    The legend gives the slope q of log(error) against log(dt_max); the error includes the
+    spatial part, so a flat line (q near 0) means the result is converged in dt."""
     cases = [str(c) for c in abdt["case"].values]
     angles = [float(a) for a in abdt["angle"].values]
     variants = [str(v) for v in abdt["variant"].values]
     spacings = [float(x) for x in abdt["spacing"].values]
-    dt = np.asarray(abdt["dt_max"].values, dtype=float)
+    dt = np.asarray(abdt["scheme_dt_max"].values, dtype=float)
     cols = _variant_colors(variants)
-    fig, axes = plt.subplots(len(cases), len(angles), figsize=(4.8 * len(angles), 4.2 * len(cases)),
-                             squeeze=False)
+    nu = _nu_of(abdt)
+    fig, axes = plt.subplots(2 * len(cases), len(angles),
+                             figsize=(4.8 * len(angles), 3.6 * 2 * len(cases)), squeeze=False)
     for r, case in enumerate(cases):
         for c, ang in enumerate(angles):
-            ax = axes[r, c]
+            ax_e, ax_d = axes[2 * r, c], axes[2 * r + 1, c]
             for v in variants:
                 for k, sp in enumerate(spacings):
-                    e = abdt["error_pct"].sel(case=case, angle=ang, variant=v, spacing=sp,
-                                              comparison=comparison).values
+                    sel = dict(case=case, angle=ang, variant=v, spacing=sp, comparison=comparison)
+                    e = abdt["error_pct"].sel(**sel).values
+                    d = abdt["delta_nu"].sel(**sel).values
                     ok = np.isfinite(e) & (e > 0)
                     if not np.any(ok):
                         continue
                     q, _ = fit_order(dt, e)
                     lab = f"{v}, l0 = {_mm(sp)}: q = {q:.2f}" if np.isfinite(q) else \
                         f"{v}, l0 = {_mm(sp)}: q n/a"
-                    ax.plot(dt[ok], e[ok], _SPACING_STYLES[k % 4], marker="o", ms=5,
-                            color=cols[v], label=lab)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("time-step cap dt_max (s)")
-            ax.set_ylabel("velocity error, NRMSE (%)")
-            ax.set_title(f"{_title(case)}, {ang:g} deg")
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7)
+                    ax_e.plot(dt[ok], e[ok], _SPACING_STYLES[k % 4], marker="o", ms=5,
+                              color=cols[v], label=lab)
+                    ax_d.plot(dt, d, _SPACING_STYLES[k % 4], marker="o", ms=5, color=cols[v],
+                              label=f"{v}, l0 = {_mm(sp)}")
+            ax_e.set_xscale("log")
+            ax_e.set_yscale("log")
+            _plain_ticks(ax_e)
+            ax_e.set_ylabel("velocity error, NRMSE (%)")
+            ax_e.set_title(f"{_title(case)}, {ang:g} deg: error")
+            ax_d.set_xscale("log")
+            _plain_ticks(ax_d, "x")
+            ax_d.axhline(0.0, color="k", lw=0.8)
+            _symlog_delta_nu(ax_d, abdt["delta_nu"].sel(case=case, angle=ang).values, nu)
+            ax_d.set_ylabel("viscosity variation delta-nu (m^2/s)")
+            ax_d.set_title(f"{_title(case)}, {ang:g} deg: delta-nu")
+            for ax in (ax_e, ax_d):
+                ax.set_xlabel("time-step cap dt_max (s)")
+                ax.grid(alpha=0.3, which="both")
+                ax.legend(fontsize=7)
     try:
         import json
         ngs = json.loads(abdt.attrs["config"])["ablation"]["dt_study"]["normal_gravity_scale"]
         extra = f", normal_gravity_scale {float(ngs):g}"
     except Exception:  # noqa: BLE001 - a dataset without the study config still draws
         extra = ""
-    fig.suptitle(f"Time-step convergence ({comparison} comparison{extra}; q: fitted order in dt)")
+    fig.suptitle(f"Time-step convergence ({comparison} comparison{extra}; q: slope of "
+                 f"log error against log dt_max)")
     fig.tight_layout()
     return _save(fig, path)
 
@@ -440,13 +472,15 @@ def plot_ensemble(ens: xr.Dataset, path, var: str = "delta_nu") -> Path:
                     members = ens[var].sel(variant=v, **sel).transpose("spacing", "seed").values
                     for k in range(sp.size):
                         mm = members[k][np.isfinite(members[k])]
-                        ax.plot(np.full(mm.size, x[k]), mm, ".", color=cols[v], ms=3, alpha=0.6)
+                        ax.plot(np.full(mm.size, x[k]), mm, ".", color=cols[v], ms=4, alpha=0.7)
                     if var == "delta_nu" and "delta_nu_sign" in ens:
                         sig = ens["delta_nu_sign"].sel(variant=v, **sel).values != 0
-                        ax.plot(x[ok & sig], m[ok & sig], "o", color=cols[v], ms=7,
-                                label=f"{v}: mean +- std, sign beyond spread")
-                        ax.plot(x[ok & ~sig], m[ok & ~sig], "o", mfc="white", mec=cols[v], ms=7,
-                                label=f"{v}: mean +- std, sign not beyond spread")
+                        if np.any(ok & sig):
+                            ax.plot(x[ok & sig], m[ok & sig], "o", color=cols[v], ms=7,
+                                    label=f"{v}: mean +- std, sign beyond spread")
+                        if np.any(ok & ~sig):
+                            ax.plot(x[ok & ~sig], m[ok & ~sig], "o", mfc="white", mec=cols[v],
+                                    ms=7, label=f"{v}: mean +- std, sign not beyond spread")
                     else:
                         ax.plot(x[ok], m[ok], "o", color=cols[v], ms=6, label=f"{v}: mean +- std")
                 if var == "delta_nu":
@@ -455,6 +489,14 @@ def plot_ensemble(ens: xr.Dataset, path, var: str = "delta_nu") -> Path:
                 else:
                     ax.set_ylabel("velocity error, NRMSE (%)")
                 ax.set_xscale("log")
+                ax.set_xticks(sp * 1e3, [f"{x:g}" for x in sp * 1e3])
+                ax.minorticks_off()
+                ax.set_xlim(sp.min() * 1e3 / 1.3, sp.max() * 1e3 * 1.3)
+                if var != "delta_nu":
+                    e = ens[f"{var}_min"].sel(case=case, angle=ang, comparison=comp).values
+                    if np.any(np.isfinite(e) & (e > 0)):
+                        ax.set_yscale("log")
+                        _plain_ticks(ax, "y")
                 ax.set_xlabel("particle spacing l0 (mm)")
                 ax.set_title(f"{_title(case)}, {ang:g} deg, {comp}")
                 ax.grid(alpha=0.3, which="both")

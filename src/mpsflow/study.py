@@ -105,7 +105,7 @@ def _set_attrs(ds: xr.Dataset) -> xr.Dataset:
         "spacing": ("m", "initial particle distance l0"),
         "y": ("m", "nominal height j l0 of fluid layer j"),
         "normal_gravity_scale": ("1", "factor on the gravity component normal to the flow"),
-        "dt_max": ("s", "time-step cap (Scheme option dt_max)"),
+        "scheme_dt_max": ("s", "time-step cap (Scheme option dt_max)"),
         "seed": ("1", "seed of the initial random displacement of the fluid particles"),
     }
     for name, (units, long_name) in coords.items():
@@ -494,7 +494,7 @@ def config_json(config: dict) -> str:
 
 # ---- ablation and ensemble (issue 6) ------------------------------------------------------------
 ABLATION_TABLE_VARS = {"error_pct": "%.4g", "delta_nu": "%.4e", "delta_nu_at_bound": None}
-ABLATION_ROWS = ("variant", "normal_gravity_scale", "dt_max", "case", "angle", "spacing", "seed",
+ABLATION_ROWS = ("variant", "normal_gravity_scale", "scheme_dt_max", "case", "angle", "spacing", "seed",
                  "comparison")
 
 
@@ -527,7 +527,7 @@ def ablation_tables(ds: xr.Dataset, outdir, prefix: str = "ablation",
                     column_dim: str = "spacing", order_dim: str | None = "spacing") -> list[Path]:
     """Write ``{prefix}_{var}.csv`` for error_pct, delta_nu, delta_nu_at_bound (atomically).
 
-    Rows: variant, normal_gravity_scale (or dt_max), case, angle, comparison; one column per
+    Rows: variant, normal_gravity_scale (or scheme_dt_max), case, angle, comparison; one column per
     ``column_dim`` value.  With ``order_dim`` (a dim of ``ds``), ``{prefix}_convergence_order.csv``
     is added: the fitted order p of error_pct ~ C x^p over ``order_dim`` (one column ``order_p``).
     Returns the paths written.

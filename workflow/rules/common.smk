@@ -9,7 +9,7 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from mpsflow.plots import FIGURES
-from mpsflow.scheme import ConfigError, RunParams, Scheme
+from mpsflow.scheme import ConfigError, RunParams, Scheme, check_compatible
 
 SCHEMA = "../schemas/config.schema.yaml"
 CASES = ("poiseuille", "falling_film")
@@ -84,7 +84,8 @@ def check_config(cfg):
     ]
     for case, angle, spacing, extra in runs:
         try:
-            RunParams.from_dict(run_options(cfg, case, angle, spacing, extra))
+            params = RunParams.from_dict(run_options(cfg, case, angle, spacing, extra))
+            check_compatible(params, Scheme.from_dict(cfg["scheme"]))
         except ConfigError as err:
             problems.append(f"config keys spacings / angles / physics: {err}")
     if problems:

@@ -118,6 +118,97 @@ properties:
         items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
         uniqueItems: true
         default: [0.001, 0.0005]
+      timing:
+        description: >
+          per-case override of the top-level timing block for the ablation runs (and the
+          dt study); keys left out are taken from timing.{case}
+        $ref: "#/$defs/timing_override"
+        default: {}
+      dt_study:
+        description: >
+          time-step convergence set of the ablation target: the named ablation variants run
+          with dt_max in `dt_max`, written to results/ablation_dt.nc (empty variants = off)
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          variants:
+            description: names of ablation.variants to run at every dt_max
+            type: array
+            items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+            uniqueItems: true
+            default: []
+          dt_max:
+            description: values of the Scheme option dt_max (s)
+            type: array
+            items: {type: number, exclusiveMinimum: 0}
+            uniqueItems: true
+            default: [2.0e-4, 1.0e-4, 5.0e-5]
+          normal_gravity_scale: {type: number, minimum: 0, default: 1.0}
+          cases:
+            type: array
+            items: {type: string, enum: [poiseuille, falling_film]}
+            uniqueItems: true
+            default: [poiseuille, falling_film]
+          angles:
+            type: array
+            items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+            uniqueItems: true
+            default: [2, 15]
+          spacings:
+            type: array
+            items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+            uniqueItems: true
+            default: [0.0005]
+  ensemble:
+    description: >
+      seeded-perturbation ensembles (issue 6 item 3), target `snakemake -j2 ensemble`: every
+      variant x case x angle x spacing x seed with the initial lattice displaced randomly by
+      `perturbation` l0, written to results/ensemble.nc (mean, spread and the sign verdict)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      variants:
+        description: name -> Scheme options (merged over the top-level scheme block); {} = off
+        type: object
+        default: {}
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: {type: [string, number, boolean]}
+      seeds:
+        description: seeds of the initial displacement (RunParams seed)
+        type: array
+        items: {type: integer, minimum: 0}
+        uniqueItems: true
+        minItems: 1
+        default: [0, 1, 2, 3, 4]
+      perturbation:
+        description: initial random displacement as a fraction of l0 (RunParams perturbation)
+        type: number
+        minimum: 0
+        maximum: 0.25
+        default: 0.01
+      cases:
+        type: array
+        items: {type: string, enum: [poiseuille, falling_film]}
+        uniqueItems: true
+        default: [poiseuille, falling_film]
+      angles:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+        uniqueItems: true
+        default: [2, 5]
+      spacings:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+        uniqueItems: true
+        default: [0.001, 0.0008, 0.0005]
+      timing:
+        description: per-case override of the top-level timing block for the ensemble runs
+        $ref: "#/$defs/timing_override"
+        default: {}
 $defs:
   timing:
     type: object
@@ -128,3 +219,17 @@ $defs:
       t_compare: {description: comparison time (s), must be an output time <= t_end, type: number, exclusiveMinimum: 0}
       mean_window: {description: averaging window ending at t_compare (s), type: number, minimum: 0}
       output_interval: {description: profile recording interval (s), type: number, exclusiveMinimum: 0}
+  timing_override:
+    type: object
+    additionalProperties: false
+    properties:
+      poiseuille: {$ref: "#/$defs/timing_partial"}
+      falling_film: {$ref: "#/$defs/timing_partial"}
+  timing_partial:
+    type: object
+    additionalProperties: false
+    properties:
+      t_end: {type: number, exclusiveMinimum: 0}
+      t_compare: {type: number, exclusiveMinimum: 0}
+      mean_window: {type: number, minimum: 0}
+      output_interval: {type: number, exclusiveMinimum: 0}
