@@ -166,3 +166,25 @@ def test_options_lists_every_option(capsys):
     text = capsys.readouterr().out
     for key in ("spacing", "t_end", "ppe_maxiter", "gradient", "collision"):
         assert f"  {key} = " in text
+
+
+def test_preset_consistent_and_override(tmp_path):
+    from mpsflow.cli import build_options, make_parser
+
+    args = make_parser().parse_args(["simulate", "--case", "poiseuille", "--angle", "5",
+                                     "--spacing", "0.001", "--preset", "consistent", "--set",
+                                     "wall_velocity=zero", "--out", str(tmp_path / "r.nc")])
+    _, scheme = build_options(args)
+    assert (scheme.gradient, scheme.source, scheme.wall_velocity) == ("corrected", "mixed", "zero")
+
+
+def test_unknown_preset_is_refused(tmp_path, capsys):
+    from mpsflow.cli import main
+
+    with pytest.raises(SystemExit) as exc:  # argparse refuses it (choices), exit status 2
+        main(["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.001",
+              "--preset", "nodamp", "--out", str(tmp_path / "r.nc")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--preset" in err and "consistent" in err
+    assert not (tmp_path / "r.nc").exists()

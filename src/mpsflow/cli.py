@@ -14,7 +14,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .scheme import CASES, ConfigError, RunParams, Scheme, check_compatible, split_options
+from .scheme import (CASES, PRESETS, ConfigError, RunParams, Scheme, check_compatible,
+                     scheme_preset, split_options)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,7 +82,7 @@ def build_options(args) -> tuple[RunParams, Scheme]:
     if run.get("case") == "falling_film" and args.t_end is None and "t_end" not in extra_run:
         run["t_end"] = 1.5
     params = RunParams.from_dict(run)
-    scheme = Scheme.from_dict(scheme_opts)
+    scheme = scheme_preset(args.preset, **scheme_opts)
     check_compatible(params, scheme)
     steps = params.t_end / params.output_interval
     if abs(steps - round(steps)) > 1e-6 * steps:
@@ -151,6 +152,9 @@ def make_parser():
     s.add_argument("--t-end", type=float, default=None,
                    help="simulated time in s (default 5 for poiseuille, 1.5 for falling_film)")
     s.add_argument("--output-interval", type=float, default=None, help="profile interval in s")
+    s.add_argument("--preset", default="paper", choices=sorted(PRESETS),
+                   help="named scheme: 'paper' (default, the paper's lineage) or 'consistent' "
+                        "(does not damp, docs/damping.md); --set options apply on top")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="any run or scheme option (see `mpsflow options`); repeatable")
     s.add_argument("--threads", type=int, default=1,

@@ -203,6 +203,23 @@ class Scheme(_Options):
         _in_range("skin", self.skin, 0.0, 1.0, lo_open=False, hi_open=False)
 
 
+#: Named option sets.  'paper': the paper's simulator lineage (the defaults).  'consistent': the
+#: scheme that does not damp (docs/damping.md): the renormalised gradient (exact for the
+#: hydrostatic pressure on any arrangement), the mixed PPE source (no pressure pulses from the
+#: sliding layers) and the antisymmetric wall velocity (exact linear shear at the wall).
+PRESETS = {
+    "paper": {},
+    "consistent": {"gradient": "corrected", "source": "mixed", "wall_velocity": "mirror"},
+}
+
+
+def scheme_preset(name: str, **overrides) -> "Scheme":
+    """The Scheme of a named preset, with ``overrides`` on top."""
+    if name not in PRESETS:
+        raise ConfigError(f"preset={name!r} is not allowed; choose one of {sorted(PRESETS)}")
+    return Scheme.from_dict({**PRESETS[name], **overrides})
+
+
 CASES = ("poiseuille", "falling_film")
 
 
