@@ -46,17 +46,9 @@ def provenance(config: dict | None = None) -> dict:
     return attrs
 
 
-def _publish(tmp: str, path: Path) -> None:
-    """Give the finished temporary file the usual permissions (mkstemp makes it 0600) and move it
-    into place in one rename."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
-def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
-    """Write ``ds`` to a temporary file beside ``path`` and rename it into place when complete.
+def _atomic_write(path: str | os.PathLike, write) -> Path:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, fsync it, give it the usual
+    permissions (mkstemp makes it 0600) and rename it into place; on any failure remove it.
 
     A killed writer leaves at most a ``.tmp`` file, never a file at ``path`` that looks finished.
     """
@@ -65,30 +57,25 @@ def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
-        _publish(tmp, path)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to ``path`` atomically (see ``_atomic_write``)."""
+    return _atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
 
 
 def write_text_atomic(text: str, path: str | os.PathLike) -> Path:
     """Atomic counterpart of ``Path.write_text`` (tables, JSON)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        _publish(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return _atomic_write(path, lambda tmp: Path(tmp).write_text(text))
