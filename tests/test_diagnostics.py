@@ -35,3 +35,17 @@ def test_washboard_force_does_not_shrink_with_spacing():
     coarse = washboard_force("pmin", SHIFTS, l0=1e-3, pattern="alternate")
     fine = washboard_force("pmin", SHIFTS, l0=2e-4, pattern="alternate")
     np.testing.assert_allclose(fine, coarse, rtol=1e-9, atol=1e-12)
+
+
+def test_laplacian_on_a_sliding_lattice_reads_the_viscosity_low():
+    """Eq. 6 with the lattice lambda is exact on the aligned lattice and about 1.3 % low on
+    average over the shifts of a sliding one: the source of the ~2 % fast bias of every scheme."""
+    shifts = np.linspace(0.0, 1.0, 21)[:-1]
+    from mpsflow.diagnostics import sheared_laplacian_ratio
+
+    ratio = sheared_laplacian_ratio("original", shifts)
+    assert abs(ratio[0] - 1.0) < 1e-9
+    assert 0.98 < ratio.mean() < 0.995
+    hl = sheared_laplacian_ratio("khayyer_gotoh", shifts)
+    assert abs(hl[0] - 1.0) < 1e-9
+    assert abs(hl.mean() - 1.0) > abs(ratio.mean() - 1.0)  # the higher-order form is worse here

@@ -54,3 +54,28 @@ def washboard_force(gradient: str, shifts, g_normal: float = 9.81, rho: float = 
         i = int(np.argmin(np.abs(y - 6 * l0) + np.abs(x - 5.5 * l0)))  # an interior, even row
         out.append(-gx[i] / rho)
     return np.asarray(out)
+
+
+LAPLACIAN_MODES = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL}
+
+
+def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor: float = 2.1):
+    """<lap(y^2)> / 2 on a uniformly sheared lattice (row j shifted by j s l0), for each shift.
+
+    1 is exact.  Averaged over the shift it is the factor by which the viscous term, hence the
+    viscosity, is misread while the layers slide: below 1 the flow runs fast.
+    """
+    mode = LAPLACIAN_MODES[laplacian]
+    lc = LatticeConstants(l0, re_factor)
+    coef = lc.laplacian_coef if laplacian == "original" else lc.hl_coef
+    out = []
+    for s in np.atleast_1d(shifts):
+        x, y, Lx = sheared_lattice(float(s), l0)
+        kind = np.full(x.size, FLUID, dtype=np.int8)
+        start, nbr, _ = neighbour_list(x, y, kind, Lx, -3 * l0, y.max() + 3 * l0, lc.re)
+        ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, lc.re, Lx)
+        lap = np.zeros(x.size)
+        operators.laplacian_scalar(ps, pe, pj, r, w, y * y, kind, lc.re, coef, mode, lap)
+        i = int(np.argmin(np.abs(y - 6 * l0) + np.abs(x - 5.5 * l0)))
+        out.append(lap[i] / 2.0)
+    return np.asarray(out)
