@@ -19,7 +19,7 @@ import sys
 import time as _time
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from . import boundaries, operators, pressure, stepper
 from .cases import Layout, build
@@ -155,7 +155,7 @@ class Simulation:
 
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
-        s, prm, b = self.scheme, self.params, self._buf
+        s, b = self.scheme, self._buf
         if operators.max_displacement(self.x, self.y, self._xref, self._yref,
                                       self.Lx) > 0.5 * s.skin * self.l0:
             self._rebuild()
@@ -164,23 +164,18 @@ class Simulation:
         T = self.timers
         vmax = self.l0 / dt
         t0 = _time.perf_counter()
-        (start, nbr, re, Lx, lap_coef, lap_mode, wall_mode, l0, nu, dt_, nsub_, fx, fy, implicit,
-         collision, cdist, ce, n0, count0, bp, bc, pnd, count, surface, rho, gamma, mixed, mg,
-         ppe_coef, diag_extra, divu, un, vn) = self._common_args(dt, nsub)
+        common = self._common_args(dt, nsub)
         if self._use_jacobi:
             it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
                 self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
-                start, nbr, re, Lx, lap_coef, lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy,
-                implicit, collision, cdist, ce, n0, count0, bp, bc, pnd, count, surface, rho,
-                gamma, mixed, mg, ppe_coef, diag_extra, divu, un, vn, s.ppe_rtol, s.ppe_maxiter,
-                s.clip_negative_pressure, self.grad_mode, b["gx"], b["gy"], self.layout.y_low,
-                self.layout.y_high, vmax)
+                *common, s.ppe_rtol, s.ppe_maxiter, s.clip_negative_pressure, self.grad_mode,
+                b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
         else:
             (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
              viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
-                                       self.normal, *self._common_args(dt, nsub))
+                                       self.normal, *common)
             t1 = _time.perf_counter()
             sol = pressure.gather_rows(self.p, row, nrow)
             key = self.ids[pressure.row_owner(row, nrow)]
@@ -191,7 +186,8 @@ class Simulation:
             bad, code = stepper.correct(sol, row, self.p, s.clip_negative_pressure, ps, pe, pj,
                                         dx, dy, f, self.kind, self.d_over_n0, self.grad_mode,
                                         b["gx"], b["gy"], self.x, self.y, self.u, self.v, dt,
-                                        rho, Lx, self.layout.y_low, self.layout.y_high, vmax)
+                                        self.params.rho, self.Lx, self.layout.y_low,
+                                        self.layout.y_high, vmax)
             T["step_fused"] += t1 - t0 + _time.perf_counter() - t2
             T["ppe_solve"] += t2 - t1
         self.time += dt
