@@ -79,3 +79,12 @@ def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
 def write_text_atomic(text: str, path: str | os.PathLike) -> Path:
     """Atomic counterpart of ``Path.write_text`` (tables, JSON)."""
     return _atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def load_datasets(paths) -> list[xr.Dataset]:
+    """Open each netCDF file, load it into memory and close it (collect steps read many)."""
+    out = []
+    for path in paths:
+        with xr.open_dataset(path) as ds:
+            out.append(ds.load())
+    return out

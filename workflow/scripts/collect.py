@@ -3,7 +3,6 @@ import json
 import sys
 from pathlib import Path
 
-import xarray as xr
 
 sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
@@ -12,10 +11,7 @@ from mpsflow import io  # noqa: E402
 from mpsflow.study import collect  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
-analyses = []
-for path in snakemake.input:  # noqa: F821
-    with xr.open_dataset(path) as ds:
-        analyses.append(ds.load())
+analyses = io.load_datasets(snakemake.input)  # noqa: F821
 dims = snakemake.params.get("dims", ["case", "angle", "spacing"])  # noqa: F821
 summary = collect(analyses, dims=dims, config=json.loads(snakemake.params.config))  # noqa: F821
 io.write_netcdf_atomic(summary, snakemake.output[0])  # noqa: F821

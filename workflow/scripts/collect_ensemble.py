@@ -4,7 +4,6 @@ import json
 import sys
 from pathlib import Path
 
-import xarray as xr
 
 sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
@@ -13,10 +12,7 @@ from mpsflow import io  # noqa: E402
 from mpsflow.study import collect, ensemble_stats  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
-analyses = []
-for path in snakemake.input:  # noqa: F821
-    with xr.open_dataset(path) as ds:
-        analyses.append(ds.load())
+analyses = io.load_datasets(snakemake.input)  # noqa: F821
 p = snakemake.params  # noqa: F821
 summary = collect(analyses, dims=p.dims, config=json.loads(p.config))
 ens = ensemble_stats(summary, dim="seed")
