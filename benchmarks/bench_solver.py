@@ -21,7 +21,7 @@ from pathlib import Path
 OUT = Path(__file__).resolve().parent / "out"
 
 
-def one(case, spacing, columns, steps, warmup, threads, scheme):
+def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     import resource
     import time
@@ -41,10 +41,13 @@ def one(case, spacing, columns, steps, warmup, threads, scheme):
     for _ in range(warmup):
         sim.step(dt, nsub)
     it0 = len(sim.ppe_iters)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.step(dt, nsub)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(repeats):  # best of a few repeats, as timeit does: other load only slows
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            sim.step(dt, nsub)
+        walls.append(time.perf_counter() - t0)
+    wall = min(walls)
     n = sim.x.size
     its = np.asarray(sim.ppe_iters[it0:])
     # phase shares: the same steps, one phase per call (a little slower than the fused step)
@@ -58,7 +61,8 @@ def one(case, spacing, columns, steps, warmup, threads, scheme):
     wall_ph = time.perf_counter() - t1
     return dict(
         case=case, spacing=spacing, columns=columns, particles=int(n), steps=steps,
-        threads=threads, dt=dt, viscous_substeps=nsub, wall_s=wall,
+        repeats=repeats, wall_s_repeats=walls,
+        threads=threads, dt=dt, viscous_substeps=sim.substeps_max, wall_s=wall,
         particle_steps_per_s=n * steps / wall, ns_per_particle_step=wall / (n * steps) * 1e9,
         ppe_iterations_mean=float(its.mean()), ppe_iterations_max=int(its.max()),
         amg_setups=sim._amg.setups,
@@ -77,7 +81,9 @@ def main():
     ap.add_argument("--paper-case", action="store_true")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--warmup", type=int, default=50)
+    ap.add_argument("--warmup", type=int, default=1000,
+                    help="steps run before timing (1000 = 0.1 s: past the start-up, where the "
+                         "paper scheme's particle noise and PPE iterations have grown)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scheme option, e.g. ppe_solver=jacobi")
     ap.add_argument("--tag", default="", help="suffix of the output file names")

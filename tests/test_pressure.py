@@ -73,10 +73,23 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
     it2, res2 = s.solve(key[perm], pp, pi.astype(np.int32), pd, rhs[perm], x2, 1e-8, 500)
     assert s.setups == 1 and res2 <= 1e-8 and abs(it2 - it1) <= 1
     np.testing.assert_allclose(x2, x1[perm], rtol=1e-6, atol=1e-6 * np.abs(x1).max())
-    # other particles: a new hierarchy
+    # one particle different (a flag flickering): the hierarchy is adapted, not rebuilt, and
+    # the solve still reaches the tolerance
     key3 = key.copy(); key3[0] = key.max() + 1
-    s.solve(key3, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    x3 = np.zeros(nrow)
+    it3, res3 = s.solve(key3, ip, ind, dat, rhs, x3, 1e-8, 500)
+    assert s.setups == 1 and res3 <= 1e-8
+    # ...but a near set that persists gets its own setup after near_limit solves
+    for _ in range(s.hierarchies[0].near_limit):
+        s.solve(key3, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
     assert s.setups == 2
+    # more than adopt_fraction of the particles different: a new hierarchy at once
+    key4 = key.copy(); key4[: nrow // 5] += key.max() + 10
+    s.solve(key4, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    assert s.setups == 3
+    # back to the first particles (in the cache): no setup, the setup's own prolongator
+    it5, res5 = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    assert s.setups == 3 and res5 <= 1e-8 and abs(it5 - it1) <= 1
 
 
 def test_implicit_viscous_matrix_is_spd():
@@ -90,3 +103,39 @@ def test_implicit_viscous_matrix_is_spd():
     M = sp.csr_matrix((mdat, mind, mip), shape=(fidx.size,) * 2).toarray()
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-12 * abs(M).max())
     assert np.linalg.eigvalsh(M).min() >= 1.0 - 1e-12
+
+
+def _viscous_op(spacing=1e-3, perturbation=0.1):
+    sim = Simulation(RunParams(case="poiseuille", spacing=spacing, perturbation=perturbation),
+                     Scheme())
+    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    return pressure.viscous_operator(ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal,
+                                     sim.re, sim.lap_coef, sim.lap_mode, sim.wall_mode, sim.l0)
+
+
+def test_ell_form_gives_the_csr_products():
+    _, ip, ind, a, _ = _viscous_op()
+    cols, vals = pressure.csr_to_ell(ip, ind, a)
+    assert cols.shape[1] == np.diff(ip).max()
+    x = np.random.default_rng(1).standard_normal(ip.size - 1)
+    ref = sp.csr_matrix((a, ind, ip), shape=(ip.size - 1,) * 2) @ x
+    from mpsflow.linsolve import _ell_spmv
+    out = np.empty_like(x)
+    _ell_spmv(cols, vals, x, out)
+    np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
+
+
+def test_monotone_substeps_keep_the_maximum_principle():
+    """With the monotone count every forward-Euler sub-step is a convex combination, so the
+    largest |u| of a checkerboard-like field cannot grow; with one sub-step fewer it can."""
+    fidx, ip, ind, a, d = _viscous_op()
+    nu, dt = 1e-3, 2e-3  # dt nu max(d) of a few
+    n = pressure.monotone_substeps(dt, nu, d)
+    assert n >= 2 and dt / n * nu * d.max() <= 1.0 + 1e-12
+    assert dt / (n - 1) * nu * d.max() > 1.0
+    u0 = np.where(np.random.default_rng(2).random(fidx.size) < 0.5, -1.0, 1.0)
+    for nsub, grows in ((n, False), (max(1, n // 2), True)):
+        u, v = u0.copy(), u0.copy()
+        pressure.explicit_viscous_substeps(ip, ind, a, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
+        assert (np.abs(u).max() > 1.0 + 1e-12) == grows, nsub

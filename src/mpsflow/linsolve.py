@@ -2,11 +2,14 @@
 
 The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matrices) comes from
 pyamg's classical Ruge-Stueben setup (default; or smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
-sparse passes and no Python.  The PPE matrix changes a little every step while its unknowns stay
+sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows, which
+vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step while its unknowns stay
 the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
-always uses the current matrix, the coarse levels a recent one.  It is rebuilt when the set of
-unknowns changes (free-surface flags, particle re-sorting) or when the iteration count has grown
-to twice what it was after the last setup.  The V-cycle is symmetric (forward Gauss-Seidel
+always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
+permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
+flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
+of the unknowns changed since the setup, or when the iteration count has grown to twice what
+it was after the setup.  The V-cycle is symmetric (forward Gauss-Seidel
 before, backward after, R = P^T) so the preconditioned operator stays SPD for CG.
 """
 from __future__ import annotations
@@ -14,92 +17,118 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numba.typed import List
+from scipy.sparse import diags as sp_diags
 
-from .pressure import _dot, _spmv
+from .pressure import _dot, _spmv, csr_to_ell
 
 
-@njit(cache=True)
-def _gs(indptr, indices, data, x, b, forward):
-    """One Gauss-Seidel sweep; every row stores its diagonal first (``diag_first``)."""
-    n = indptr.shape[0] - 1
+@njit(cache=True, fastmath=True)
+def _ell_spmv(cols, vals, x, out):
+    n, width = cols.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[i, k] * x[cols[i, k]]
+        out[i] = s
+
+
+@njit(cache=True, fastmath=True)
+def _ell_residual(cols, vals, x, b, out):
+    n, width = cols.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[i, k] * x[cols[i, k]]
+        out[i] = b[i] - s
+
+
+@njit(cache=True, fastmath=True)
+def _gs(cols, vals, x, b, forward):
+    """One Gauss-Seidel sweep on an ELL matrix whose rows store their diagonal first."""
+    n, width = cols.shape
     for t in range(n):
         i = t if forward else n - 1 - t
         s = 0.0
-        for k in range(indptr[i] + 1, indptr[i + 1]):
-            s += data[k] * x[indices[k]]
-        x[i] = (b[i] - s) / data[indptr[i]]
+        for k in range(1, width):
+            s += vals[i, k] * x[cols[i, k]]
+        x[i] = (b[i] - s) / vals[i, 0]
+
+
+@njit(cache=True)
+def _diag_to_front(indptr, indices, data):
+    for i in range(indptr.shape[0] - 1):
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] == i:
+                a = indptr[i]
+                indices[a], indices[k] = indices[k], indices[a]
+                data[a], data[k] = data[k], data[a]
+                break
 
 
 def diag_first(A):
     """Copy of CSR matrix A with each row's diagonal entry moved to the front."""
     A = A.tocsr(copy=True)
     A.sort_indices()
-    ip, ind, dat = A.indptr, A.indices.copy(), A.data.copy()
-    for i in range(A.shape[0]):
-        a, b = ip[i], ip[i + 1]
-        k = a + int(np.nonzero(ind[a:b] == i)[0][0])
-        ind[a], ind[k] = ind[k], ind[a]
-        dat[a], dat[k] = dat[k], dat[a]
+    ip = np.ascontiguousarray(A.indptr, dtype=np.int64)
+    ind = np.ascontiguousarray(A.indices, dtype=np.int32).copy()
+    dat = np.ascontiguousarray(A.data, dtype=np.float64).copy()
+    _diag_to_front(ip, ind, dat)
     return ip, ind, dat
 
 
 @njit(cache=True)
-def _vcycle(A_p, A_i, A_d, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z):
-    """z = M^-1 r with one symmetric V(1,1) cycle; level 0 matrix is A_*[0]."""
-    nlev = len(A_p)
-    bs[0][:] = r
+def _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z):
+    """z = M^-1 r with one symmetric V(1,1) cycle; the level-l matrix is (A_c[l], A_v[l]) (ELL)."""
+    nlev = len(A_c)
+    b = r
     for l in range(nlev - 1):
-        x = xs[l]
+        x = z if l == 0 else xs[l]
         x[:] = 0.0
-        _gs(A_p[l], A_i[l], A_d[l], x, bs[l], True)
-        _spmv(A_p[l], A_i[l], A_d[l], x, rs[l])
-        res = rs[l]
-        b = bs[l]
-        for k in range(res.shape[0]):
-            res[k] = b[k] - res[k]
-        _spmv(R_p[l], R_i[l], R_d[l], res, bs[l + 1])
-    bl = bs[nlev - 1]
+        _gs(A_c[l], A_v[l], x, b, True)
+        _ell_residual(A_c[l], A_v[l], x, b, rs[l])
+        _spmv(R_p[l], R_i[l], R_d[l], rs[l], bs[l + 1])
+        b = bs[l + 1]
     xl = xs[nlev - 1]
-    nc = bl.shape[0]
+    nc = b.shape[0]
     for a in range(nc):
         s = 0.0
         for c in range(nc):
-            s += coarse_inv[a, c] * bl[c]
+            s += coarse_inv[a, c] * b[c]
         xl[a] = s
+    if nlev == 1:
+        z[:] = xl
     for l in range(nlev - 2, -1, -1):
+        x = z if l == 0 else xs[l]
         _spmv(P_p[l], P_i[l], P_d[l], xs[l + 1], rs[l])
-        x = xs[l]
         corr = rs[l]
         for k in range(x.shape[0]):
             x[k] += corr[k]
-        _gs(A_p[l], A_i[l], A_d[l], x, bs[l], False)
-    z[:] = xs[0]
+        _gs(A_c[l], A_v[l], x, r if l == 0 else bs[l], False)
 
 
 @njit(cache=True)
-def _amg_pcg(A_p, A_i, A_d, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, x, rtol,
+def _amg_pcg(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, x, rtol,
              maxiter):
     n = b.shape[0]
     bnorm = np.sqrt(_dot(b, b))
     if bnorm == 0.0:
         x[:] = 0.0
         return 0, 0.0
+    cols, vals = A_c[0], A_v[0]
     r = np.empty(n)
-    _spmv(A_p[0], A_i[0], A_d[0], x, r)
-    for k in range(n):
-        r[k] = b[k] - r[k]
+    _ell_residual(cols, vals, x, b, r)
     rnorm = np.sqrt(_dot(r, r))
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm
     z = np.empty(n)
-    _vcycle(A_p, A_i, A_d, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+    _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
     p = z.copy()
     q = np.empty(n)
     rz = _dot(r, z)
     it = 0
     while it < maxiter:
         it += 1
-        _spmv(A_p[0], A_i[0], A_d[0], p, q)
+        _ell_spmv(cols, vals, p, q)
         alpha = rz / _dot(p, q)
         for k in range(n):
             x[k] += alpha * p[k]
@@ -107,7 +136,7 @@ def _amg_pcg(A_p, A_i, A_d, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs
         rnorm = np.sqrt(_dot(r, r))
         if rnorm <= rtol * bnorm:
             break
-        _vcycle(A_p, A_i, A_d, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+        _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
         rz_new = _dot(r, z)
         beta = rz_new / rz
         rz = rz_new
@@ -153,11 +182,20 @@ class _Hierarchy:
         self.bs = _typed([np.zeros(m) for m in sizes], np.float64)
         self.rs = _typed([np.zeros(m) for m in sizes], np.float64)
         self.levels = len(sizes)
-        # operator lists: slot 0 takes the current matrix at each solve, the rest are fixed
-        self.A_p = _typed([indptr] + [a[0] for a in self.A_c], np.int64)
-        self.A_i = _typed([indices] + [a[1] for a in self.A_c], np.int32)
-        self.A_d = _typed([data] + [a[2] for a in self.A_c], np.float64)
+        # operator lists (ELL): slot 0 takes the current matrix at each solve, the rest are fixed
+        ells = [csr_to_ell(np.asarray(indptr, np.int64), np.asarray(indices, np.int32),
+                           np.asarray(data, np.float64))]
+        ells += [csr_to_ell(np.asarray(a[0], np.int64), np.asarray(a[1], np.int32),
+                            np.asarray(a[2], np.float64)) for a in self.A_c]
+        self.A_cols = List([e[0] for e in ells])
+        self.A_vals = List([e[1] for e in ells])
         self.key = key.copy()
+        self._setup_order = np.argsort(key, kind="stable")
+        self._setup_sorted = key[self._setup_order]
+        self._setup_P0 = self.P0
+        self.changed = 0  # particles that differ from the setup's unknowns
+        self.near_uses = 0
+        self.near_limit = 3
         self.base_iters = None
         self.stale = False
 
@@ -175,26 +213,53 @@ class _Hierarchy:
         if index == 0 or (index is None and len(self.P_p) == 1):
             self.P0 = P
 
-    def adopt(self, key):
-        """True if ``key`` holds this hierarchy's particles (permuting P_0 if reordered)."""
+    def adopt(self, key, max_new=0):
+        """True if this hierarchy can precondition the unknowns ``key`` (particle of each row).
+
+        P_0 for ``key`` is derived from the P_0 of the setup: rows follow the particles (a
+        re-sorting permutes them); when at most ``max_new`` particles differ from the setup's
+        (rows flagged free surface for a step or two), rows of particles that left are dropped
+        and particles not in the setup get an empty row, so the coarse levels ignore them and
+        the fine-level smoother alone treats them.  The V-cycle stays symmetric, so CG stays
+        valid; the setup's own P_0 comes back when its particles do.
+        """
+        if key.size == self.key.size and np.array_equal(key, self.key):
+            return self._count_use()
+        pos = np.minimum(np.searchsorted(self._setup_sorted, key), self._setup_sorted.size - 1)
+        found = self._setup_sorted[pos] == key
+        nfound = int(found.sum())
+        changed = (key.size - nfound) + (self._setup_sorted.size - nfound)
+        if changed > max_new:
+            return False
+        perm = np.where(found, self._setup_order[pos], 0)  # setup row of each new row
+        P = self._setup_P0[perm].tocsr()
+        if changed:
+            P = (sp_diags(found.astype(np.float64)) @ P).tocsr()
+            P.eliminate_zeros()
+        self._append(P, index=0)
         if key.size != self.key.size:
-            return False
-        if np.array_equal(key, self.key):
-            return True
-        order_new, order_old = np.argsort(key, kind="stable"), np.argsort(self.key, kind="stable")
-        if not np.array_equal(key[order_new], self.key[order_old]):
-            return False
-        perm = np.empty(key.size, dtype=np.int64)
-        perm[order_new] = order_old  # row r of the new order is row perm[r] of the old one
-        self._append(self.P0[perm].tocsr(), index=0)
+            for lst in (self.xs, self.bs, self.rs):
+                lst[0] = np.zeros(key.size)
+        self.changed = changed
         self.key = key.copy()
+        return self._count_use()
+
+    def _count_use(self):
+        """Near sets are for transients: a near set still in use after ``near_limit`` solves
+        gets a setup of its own (False here)."""
+        if not self.changed:
+            self.near_uses = 0
+            return True
+        if self.near_uses >= self.near_limit:
+            return False
+        self.near_uses += 1
         return True
 
     def run(self, indptr, indices, data, b, x, rtol, maxiter):
-        self.A_p[0] = np.ascontiguousarray(indptr, dtype=np.int64)
-        self.A_i[0] = np.ascontiguousarray(indices, dtype=np.int32)
-        self.A_d[0] = np.ascontiguousarray(data, dtype=np.float64)
-        return _amg_pcg(self.A_p, self.A_i, self.A_d, self.P_p, self.P_i, self.P_d, self.R_p,
+        cols, vals = csr_to_ell(indptr, indices, data)
+        self.A_cols[0] = cols
+        self.A_vals[0] = vals
+        return _amg_pcg(self.A_cols, self.A_vals, self.P_p, self.P_i, self.P_d, self.R_p,
                         self.R_i, self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol,
                         maxiter)
 
@@ -204,10 +269,12 @@ class AMGSolver:
 
     Keeps the last ``cache`` hierarchies, so a set of unknowns that alternates between a few
     states (a layer whose free-surface flag flips from step to step) does not pay a setup each
-    time.  ``key`` names the particle of each unknown, in row order.
+    time, and adapts one to a set that differs by a few particles (``_Hierarchy.adopt``).  ``key`` names the particle of each unknown, in row order.
     """
 
-    def __init__(self, method: str = "rs", max_coarse: int = 100, cache: int = 4):
+    def __init__(self, method: str = "rs", max_coarse: int = 100, cache: int = 8,
+                 adopt_fraction: float = 0.05):
+        self.adopt_fraction = adopt_fraction
         self.method = method
         self.max_coarse = max_coarse
         self.cache = cache
@@ -221,10 +288,12 @@ class AMGSolver:
         return h
 
     def _find(self, key):
-        for k, h in enumerate(self.hierarchies):
-            if not h.stale and h.adopt(key):
-                self.hierarchies.insert(0, self.hierarchies.pop(k))
-                return h
+        budget = max(1, int(self.adopt_fraction * key.size))
+        for max_new in (0, budget):  # the same particles first, then a near set
+            for k, h in enumerate(self.hierarchies):
+                if not h.stale and h.adopt(key, max_new):
+                    self.hierarchies.insert(0, self.hierarchies.pop(k))
+                    return h
         return None
 
     @property

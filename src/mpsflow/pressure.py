@@ -145,23 +145,73 @@ def viscous_operator(pstart, pend, pj, r, w, y, kind, plane, normal, re, coef, l
 
 
 @njit(cache=True)
+def csr_to_ell(indptr, indices, data):
+    """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
+    the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
+    the compiler vectorise the row sums (about 2x faster than CSR here)."""
+    n = indptr.shape[0] - 1
+    width = 1
+    for i in range(n):
+        if indptr[i + 1] - indptr[i] > width:
+            width = indptr[i + 1] - indptr[i]
+    cols = np.empty((n, width), dtype=np.int32)
+    vals = np.zeros((n, width))
+    for i in range(n):
+        k0 = indptr[i]
+        m = indptr[i + 1] - k0
+        for k in range(width):
+            if k < m:
+                cols[i, k] = indices[k0 + k]
+                vals[i, k] = data[k0 + k]
+            else:
+                cols[i, k] = i
+    return cols, vals
+
+
+@njit(cache=True)
+def monotone_substeps(dt, nu, diag):
+    """Fewest forward-Euler sub-steps of dt for which every sub-step is a convex combination of
+    neighbour velocities (1 - dts nu diag_r >= 0 in every row): the discrete maximum principle,
+    which also bounds the sub-step below the stability limit 2 / (nu lambda_max)."""
+    dmax = 0.0
+    for r in range(diag.shape[0]):
+        if diag[r] > dmax:
+            dmax = diag[r]
+    return max(1, int(np.ceil(dt * nu * dmax * (1.0 - 1e-12))))
+
+
+@njit(cache=True)
 def explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, nu, dts, nsub, fx, fy):
     """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place)."""
+    cols, vals = csr_to_ell(indptr, indices, a)
     m = uf.shape[0]
-    un = np.empty(m)
-    vn = np.empty(m)
+    cur = np.empty((m, 2))
+    nxt = np.empty((m, 2))
+    for r in range(m):
+        cur[r, 0] = uf[r]
+        cur[r, 1] = vf[r]
     for _ in range(nsub):
-        for r in range(m):
-            su = 0.0
-            sv = 0.0
-            for k in range(indptr[r], indptr[r + 1]):
-                c = indices[k]
-                su += a[k] * uf[c]
-                sv += a[k] * vf[c]
-            un[r] = uf[r] + dts * (nu * (su - diag[r] * uf[r]) + fx)
-            vn[r] = vf[r] + dts * (nu * (sv - diag[r] * vf[r]) + fy)
-        uf[:] = un
-        vf[:] = vn
+        _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy)
+        cur, nxt = nxt, cur
+    for r in range(m):
+        uf[r] = cur[r, 0]
+        vf[r] = cur[r, 1]
+
+
+@njit(cache=True)
+def _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy):
+    """One forward-Euler sub-step on the ELL form of the operator, the two velocity components
+    interleaved so each neighbour is fetched once."""
+    m, width = cols.shape
+    for r in range(m):
+        su = 0.0
+        sv = 0.0
+        for k in range(width):
+            c = cols[r, k]
+            su += vals[r, k] * cur[c, 0]
+            sv += vals[r, k] * cur[c, 1]
+        nxt[r, 0] = cur[r, 0] + dts * (nu * (su - diag[r] * cur[r, 0]) + fx)
+        nxt[r, 1] = cur[r, 1] + dts * (nu * (sv - diag[r] * cur[r, 1]) + fy)
 
 
 @njit(cache=True)

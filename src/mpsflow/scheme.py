@@ -146,7 +146,10 @@ class Scheme(_Options):
       courant            dt <= courant * l0 / max|u|
       body_force_factor  dt <= body_force_factor * sqrt(l0 / |F|)
       dt_max             dt <= dt_max (s)
-      diffusion_factor   explicit viscosity sub-step <= diffusion_factor * l0^2 / nu
+      diffusion_factor   explicit viscosity sub-step <= diffusion_factor * l0^2 / nu, and below
+                         the monotone limit 1 / (nu max_i diag_i) of the particles at the start of
+                         each output interval, with a 10 % margin (0.347 l0^2 / nu on the lattice
+                         at re = 2.1 l0, so the default 0.2 decides there)
     Neighbour search
       skin               Verlet-list skin as a fraction of l0; the list is rebuilt when any
                          particle has moved half of it

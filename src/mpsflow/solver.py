@@ -93,6 +93,7 @@ class Simulation:
         self.timers = dict.fromkeys(PHASES, 0.0)
         self.ppe_iters: list[int] = []
         self.visc_iters: list[int] = []
+        self.substeps_max = 0  # explicit viscous sub-steps actually taken (largest per step)
         self.rebuilds = 0
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
@@ -140,7 +141,19 @@ class Simulation:
         if s.viscosity == "explicit":
             dt_visc = s.diffusion_factor * l0 * l0 / self.params.nu
             nsub = max(1, math.ceil(dt / dt_visc * (1 - 1e-12)))
+            nsub = max(nsub, self._monotone_substeps(dt))
         return dt, steps, nsub
+
+    def _monotone_substeps(self, dt):
+        """Sub-steps that keep every forward-Euler sub-step monotone for the particles as they
+        are now, with a 10 % margin for their motion within the interval
+        (``pressure.monotone_substeps``)."""
+        ps, pe, pj, _, _, r, w, _ = operators.active_pairs(self.x, self.y, self.kind, self.start,
+                                                           self.nbr, self.re, self.Lx)
+        *_, diag = pressure.viscous_operator(ps, pe, pj, r, w, self.y, self.kind, self.plane,
+                                             self.normal, self.re, self.lap_coef, self.lap_mode,
+                                             self.wall_mode, self.l0)
+        return pressure.monotone_substeps(1.1 * dt, self.params.nu, diag)
 
     # -- one step ---------------------------------------------------------------------------------
     def _common_args(self, dt, nsub):
@@ -196,7 +209,9 @@ class Simulation:
 
     def _after_ppe(self, dt, it, res, nrow, vres, viters):
         s = self.scheme
-        if s.viscosity == "implicit":
+        if s.viscosity == "explicit":
+            self.substeps_max = max(self.substeps_max, viters)
+        else:
             self.visc_iters.append(viters)
             if not vres <= 1e-12:
                 raise SimulationError(
@@ -327,7 +342,7 @@ class Simulation:
             steps=self.step_count,
             dt_min=float(min(self.dt_used)) if self.dt_used else 0.0,
             dt_max=float(max(self.dt_used)) if self.dt_used else 0.0,
-            viscous_substeps_max=int(max(self.nsub_used)) if self.nsub_used else 0,
+            viscous_substeps_max=int(self.substeps_max),
             ppe_iterations_mean=float(it.mean()),
             ppe_iterations_max=int(it.max()),
             neighbour_rebuilds=self.rebuilds,

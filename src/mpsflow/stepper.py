@@ -57,8 +57,8 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
 @njit(cache=True)
 def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                   wall_mode, l0, nu, dt, nsub, fx, fy, implicit):
-    """u* = u^n + dt (nu <lap u> + F) at fixed positions; returns the implicit solver's
-    (worst relative residual, total iterations) (0, 0 when explicit)."""
+    """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
+    relative residual, its total iterations); explicit: (0, nsub)."""
     ps, pe, pj, _, _, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
     fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, r, w, y, kind, plane, normal,
                                                     re, lap_coef, lap_mode, wall_mode, l0)
@@ -76,6 +76,7 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
             if res > worst:
                 worst = res
     else:
+        iters = nsub
         pressure.explicit_viscous_substeps(ip, ind, a, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
     u[fidx] = uf
     v[fidx] = vf
