@@ -24,6 +24,7 @@ rule simulate_ablation:
     benchmark:
         "benchmarks/out/ablation/simulate/{variant}/ngs{ngs}/{case}/angle{angle}/dx{spacing}.tsv"
     threads: config["threads"]
+    priority: simulate_priority
     params:
         t_end=lambda w: ablation_timing(w.case)["t_end"],
         output_interval=lambda w: ablation_timing(w.case)["output_interval"],
@@ -129,6 +130,7 @@ rule simulate_ablation_dt:
     benchmark:
         "benchmarks/out/ablation_dt/simulate/{variant}/dt{dt}/{case}/angle{angle}/dx{spacing}.tsv"
     threads: config["threads"]
+    priority: simulate_priority
     params:
         t_end=lambda w: ablation_timing(w.case)["t_end"],
         output_interval=lambda w: ablation_timing(w.case)["output_interval"],

@@ -165,6 +165,13 @@ def timing(wildcards, key):
     return config["timing"][wildcards.case][key]
 
 
+def simulate_priority(wildcards):
+    """Expensive runs first (cost ~ particles x steps ~ t_end / spacing^2), so that on a few
+    cores the sweep does not end with one long run alone."""
+    t_end = config["timing"][wildcards.case]["t_end"]
+    return int(round(10.0 * t_end * (1e-3 / float(wildcards.spacing)) ** 2))
+
+
 def analysis_params(wildcards):
     """analyse_run keyword arguments of one run (its case's timing and the analysis block)."""
     tm = config["timing"][wildcards.case]

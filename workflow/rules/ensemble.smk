@@ -20,6 +20,7 @@ rule simulate_ensemble:
     benchmark:
         "benchmarks/out/ensemble/simulate/{variant}/{case}/angle{angle}/dx{spacing}/seed{seed}.tsv"
     threads: config["threads"]
+    priority: simulate_priority
     params:
         t_end=lambda w: ensemble_timing(w.case)["t_end"],
         output_interval=lambda w: ensemble_timing(w.case)["output_interval"],

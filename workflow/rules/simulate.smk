@@ -12,6 +12,7 @@ rule simulate:
     benchmark:
         "benchmarks/out/simulate/{case}/angle{angle}/dx{spacing}.tsv"
     threads: config["threads"]
+    priority: simulate_priority
     params:
         t_end=lambda w: timing(w, "t_end"),
         output_interval=lambda w: timing(w, "output_interval"),
