@@ -49,3 +49,10 @@ def test_laplacian_on_a_sliding_lattice_reads_the_viscosity_low():
     hl = sheared_laplacian_ratio("khayyer_gotoh", shifts)
     assert abs(hl[0] - 1.0) < 1e-9
     assert abs(hl.mean() - 1.0) > abs(ratio.mean() - 1.0)  # the higher-order form is worse here
+
+
+def test_least_squares_laplacian_reads_the_viscosity_right_on_a_sliding_lattice():
+    shifts = np.linspace(0.0, 1.0, 21)[:-1]
+    from mpsflow.diagnostics import sheared_laplacian_ratio
+
+    np.testing.assert_allclose(sheared_laplacian_ratio("least_squares", shifts), 1.0, rtol=1e-9)

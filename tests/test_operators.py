@@ -44,14 +44,46 @@ def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
     assert np.abs(gy[L.interior] - 5.0).max() > 0.05
 
 
-@pytest.mark.parametrize("mode", [operators.LAP_ORIGINAL, operators.LAP_HL])
+def _lap_weights(L, mode):
+    coef = L.lc.hl_coef if mode == operators.LAP_HL else L.lc.laplacian_coef
+    return operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind,
+                                       np.zeros(L.x.size, dtype=np.bool_), L.re, coef, mode,
+                                       L.lc.l0, False)
+
+
+@pytest.mark.parametrize("mode", [operators.LAP_ORIGINAL, operators.LAP_HL, operators.LAP_LS])
 def test_laplacian_of_quadratic_field_on_lattice(lattice, mode):
     L = lattice
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
-    coef = L.lc.laplacian_coef if mode == operators.LAP_ORIGINAL else L.lc.hl_coef
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, L.r, L.w, phi, L.kind, L.re, coef, mode, out)
+    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, mode), phi, L.kind, out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-10)
+
+
+def test_least_squares_laplacian_is_exact_on_disordered_particles(jittered):
+    """The least-squares Laplacian is exact for quadratics on any arrangement; Eq. 6, calibrated
+    on the lattice, is not."""
+    L = jittered
+    phi = 2.5 * L.y**2 + 0.3 * L.y
+    out = np.zeros(L.x.size)
+    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_LS), phi, L.kind,
+                               out)
+    np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-9)
+    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_ORIGINAL), phi,
+                               L.kind, out)
+    assert np.abs(out[L.interior] - 5.0).max() > 0.05 * 5.0
+
+
+def test_least_squares_laplacian_keeps_eq6_on_the_free_surface(lattice):
+    L = lattice
+    surface = np.zeros(L.x.size, dtype=np.bool_)
+    surface[::7] = True
+    c_ls = operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind, surface,
+                                       L.re, L.lc.laplacian_coef, operators.LAP_LS, L.lc.l0,
+                                       False)
+    c_eq6 = _lap_weights(L, operators.LAP_ORIGINAL)
+    for i in np.flatnonzero(surface):
+        np.testing.assert_array_equal(c_ls[L.ps[i]:L.pe[i]], c_eq6[L.ps[i]:L.pe[i]])
 
 
 def test_divergence_of_linear_velocity_on_lattice(lattice):
@@ -63,25 +95,25 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
     np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
 
 
+@pytest.mark.parametrize("laplacian", ["original", "least_squares"])
 @pytest.mark.parametrize("wall_mode", [operators.WALLV_ZERO, operators.WALLV_MIRROR])
-def test_viscous_operator_matches_direct_laplacian(wall_mode):
+def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
 
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1, seed=3),
-                     Scheme(wall_velocity="mirror" if wall_mode else "zero"))
+                     Scheme(wall_velocity="mirror" if wall_mode else "zero", laplacian=laplacian))
     rng = np.random.default_rng(0)
     fl = sim.kind == FLUID
     sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
     lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                       sim.nbr, sim.re, sim.Lx)
-    operators.laplacian_velocity(ps, pe, pj, r, w, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                 sim.normal, sim.re, sim.lap_coef, sim.lap_mode, wall_mode,
-                                 sim.l0, lu, lv)
-    fidx, ip, ind, a, d = pressure.viscous_operator(
-        ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal, sim.re, sim.lap_coef,
-        sim.lap_mode, wall_mode, sim.l0)
+    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                         sim.nbr, sim.re, sim.Lx)
+    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface, sim.re,
+                                    sim.lap_coef, sim.lap_mode, sim.l0, True)
+    operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+                                 sim.normal, wall_mode, sim.l0, lu, lv)
+    fidx, ip, ind, a, d = sim.viscous_operator()
     A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
     for comp, ref in ((sim.u, lu), (sim.v, lv)):
         got = A @ comp[fidx] - d * comp[fidx]
@@ -100,11 +132,12 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
         fl = sim.kind == FLUID
         sim.u[fl] = 2.0 * sim.y[fl]
         lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-        ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                           sim.nbr, sim.re, sim.Lx)
-        operators.laplacian_velocity(ps, pe, pj, r, w, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                     sim.normal, sim.re, sim.lap_coef, sim.lap_mode,
-                                     sim.wall_mode, sim.l0, lu, lv)
+        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind,
+                                                             sim.start, sim.nbr, sim.re, sim.Lx)
+        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface,
+                                        sim.re, sim.lap_coef, sim.lap_mode, sim.l0, True)
+        operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+                                     sim.normal, sim.wall_mode, sim.l0, lu, lv)
         first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
         out[mode] = np.abs(lu[first]).max()
     assert out["mirror"] < 1e-9 * 2.0 / 1e-3

@@ -94,11 +94,7 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
 
 def test_implicit_viscous_matrix_is_spd():
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1), Scheme())
-    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                       sim.nbr, sim.re, sim.Lx)
-    fidx, ip, ind, a, d = pressure.viscous_operator(
-        ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal, sim.re, sim.lap_coef,
-        sim.lap_mode, sim.wall_mode, sim.l0)
+    fidx, ip, ind, a, d = sim.viscous_operator()
     mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, 1e-3 * 1e-3)
     M = sp.csr_matrix((mdat, mind, mip), shape=(fidx.size,) * 2).toarray()
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-12 * abs(M).max())
@@ -108,10 +104,7 @@ def test_implicit_viscous_matrix_is_spd():
 def _viscous_op(spacing=1e-3, perturbation=0.1):
     sim = Simulation(RunParams(case="poiseuille", spacing=spacing, perturbation=perturbation),
                      Scheme())
-    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                       sim.nbr, sim.re, sim.Lx)
-    return pressure.viscous_operator(ps, pe, pj, r, w, sim.y, sim.kind, sim.plane, sim.normal,
-                                     sim.re, sim.lap_coef, sim.lap_mode, sim.wall_mode, sim.l0)
+    return sim.viscous_operator()
 
 
 def test_ell_form_gives_the_csr_products():

@@ -56,7 +56,8 @@ def washboard_force(gradient: str, shifts, g_normal: float = 9.81, rho: float = 
     return np.asarray(out)
 
 
-LAPLACIAN_MODES = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL}
+LAPLACIAN_MODES = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
+                   "least_squares": operators.LAP_LS}
 
 
 def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor: float = 2.1):
@@ -67,7 +68,7 @@ def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor:
     """
     mode = LAPLACIAN_MODES[laplacian]
     lc = LatticeConstants(l0, re_factor)
-    coef = lc.laplacian_coef if laplacian == "original" else lc.hl_coef
+    coef = lc.hl_coef if laplacian == "khayyer_gotoh" else lc.laplacian_coef
     out = []
     for s in np.atleast_1d(shifts):
         x, y, Lx = sheared_lattice(float(s), l0)
@@ -75,7 +76,10 @@ def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor:
         start, nbr, _ = neighbour_list(x, y, kind, Lx, -3 * l0, y.max() + 3 * l0, lc.re)
         ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, lc.re, Lx)
         lap = np.zeros(x.size)
-        operators.laplacian_scalar(ps, pe, pj, r, w, y * y, kind, lc.re, coef, mode, lap)
+        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind,
+                                        np.zeros(x.size, dtype=np.bool_), lc.re, coef, mode, l0,
+                                        False)
+        operators.laplacian_scalar(ps, pe, pj, c, y * y, kind, lap)
         i = int(np.argmin(np.abs(y - 6 * l0) + np.abs(x - 5.5 * l0)))
         out.append(lap[i] / 2.0)
     return np.asarray(out)

@@ -14,7 +14,7 @@ from numba import njit, prange
 from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
 
-LAP_ORIGINAL, LAP_HL = 0, 1
+LAP_ORIGINAL, LAP_HL, LAP_LS = 0, 1, 2
 GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
 WALLV_ZERO, WALLV_MIRROR = 0, 1
 
@@ -91,20 +91,107 @@ def _wall_value(ui, yi, yj, plane, normal, mode, l0):
     return -ui * hj / hi
 
 
-@njit(cache=True, inline="always")
-def _lap_weight(r, w, re, lap_mode):
-    return w if lap_mode == LAP_ORIGINAL else weight_hl(r, re)
+@njit(cache=True)
+def _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, out):
+    """Least-squares (LSMPS) Laplacian weights of one particle (Tamai & Koshizuka 2014): fit
+    phi_j - phi_i = g.r_ij + (1/2) r_ij.H.r_ij by weighted least squares over the pairs k0:k1
+    with use[k], then lap = tr(H) = sum_k c_k (phi_j - phi_i), exact for quadratic fields on any
+    arrangement.  With p_k = (x, y, x^2, xy, y^2) / l0 powers and M = sum w p p^T:
+    c_k = w_k p_k . M^-1 (0, 0, 2, 0, 2) / l0^2.  Returns False (out untouched) if M is singular
+    (a one-sided or sparse neighbourhood)."""
+    m = np.zeros((5, 5))
+    p = np.empty(5)
+    for k in range(k0, k1):
+        if not use[k - k0]:
+            continue
+        a = dx[k] / l0
+        b = dy[k] / l0
+        p[0] = a
+        p[1] = b
+        p[2] = a * a
+        p[3] = a * b
+        p[4] = b * b
+        for s in range(5):
+            for t in range(s, 5):
+                m[s, t] += w[k] * p[s] * p[t]
+    # Cholesky M = L L^T (upper triangle holds M)
+    lo = np.zeros((5, 5))
+    tr = m[0, 0] + m[1, 1] + m[2, 2] + m[3, 3] + m[4, 4]
+    for s in range(5):
+        acc = m[s, s]
+        for t in range(s):
+            acc -= lo[s, t] * lo[s, t]
+        if acc <= 1e-10 * tr:
+            return False
+        lo[s, s] = np.sqrt(acc)
+        for q in range(s + 1, 5):
+            acc2 = m[s, q]
+            for t in range(s):
+                acc2 -= lo[q, t] * lo[s, t]
+            lo[q, s] = acc2 / lo[s, s]
+    rhs = np.array([0.0, 0.0, 2.0, 0.0, 2.0])
+    z = np.empty(5)
+    for s in range(5):
+        acc = rhs[s]
+        for t in range(s):
+            acc -= lo[s, t] * z[t]
+        z[s] = acc / lo[s, s]
+    q5 = np.empty(5)
+    for s in range(4, -1, -1):
+        acc = z[s]
+        for t in range(s + 1, 5):
+            acc -= lo[t, s] * q5[t]
+        q5[s] = acc / lo[s, s]
+    for k in range(k0, k1):
+        if not use[k - k0]:
+            out[k] = 0.0
+            continue
+        a = dx[k] / l0
+        b = dy[k] / l0
+        out[k] = w[k] * (q5[0] * a + q5[1] * b + q5[2] * a * a + q5[3] * a * b
+                         + q5[4] * b * b) / (l0 * l0)
+    return True
 
 
 @njit(cache=True, parallel=True)
-def laplacian_velocity(pstart, pend, pj, r, w, y, u, v, kind, plane, normal, re, coef, lap_mode,
-                       wall_mode, l0, lu, lv):
-    """Laplacian of the velocity at fluid particles (reference form of the viscous term).
+def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, lap_mode, l0,
+                      with_dummy):
+    """Per-pair Laplacian weights c_k: <lap phi>_i = sum_k c_k (phi_j - phi_i) over the pairs of
+    i (dummy neighbours only if ``with_dummy``).
 
-    lap_mode 0: Eq. 6, coef = 2d / (n0 lambda), weight w.
-    lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, weight 3 re / r^3, coef calibrated
-    on the lattice.  Wall and dummy particles enter with the velocity of ``_wall_value``.
-    The solver uses the equivalent sparse form ``pressure.viscous_operator``.
+    lap_mode 0: Eq. 6, c = coef w with coef = 2d / (n0 lambda).
+    lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, c = coef 3 re / r^3 (coef
+                calibrated on the lattice).
+    lap_mode 2: least squares (``_ls_laplacian_row``), exact for quadratics on any arrangement;
+                free-surface particles (``surface``) and degenerate neighbourhoods keep Eq. 6,
+                whose missing neighbours act as the zero-flux condition at the surface (a
+                one-sided fit would leave the surface slope undetermined).
+    """
+    c = np.zeros(pj.shape[0])
+    for i in prange(kind.shape[0]):
+        if kind[i] == DUMMY:
+            continue
+        k0 = pstart[i]
+        k1 = pend[i]
+        if lap_mode == LAP_LS and not surface[i]:
+            use = np.empty(k1 - k0, dtype=np.bool_)
+            for k in range(k0, k1):
+                use[k - k0] = with_dummy or kind[pj[k]] != DUMMY
+            if _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, c):
+                continue
+        for k in range(k0, k1):
+            if not with_dummy and kind[pj[k]] == DUMMY:
+                continue
+            c[k] = coef * (w[k] if lap_mode != LAP_HL else weight_hl(r[k], re))
+    return c
+
+
+@njit(cache=True, parallel=True)
+def laplacian_velocity(pstart, pend, pj, c, y, u, v, kind, plane, normal, wall_mode, l0, lu, lv):
+    """Laplacian of the velocity at fluid particles (reference form of the viscous term), with
+    the pair weights c of ``laplacian_weights``.  Wall and dummy particles enter with the
+    velocity of ``_wall_value``.  The solver uses the equivalent sparse form
+    ``pressure.viscous_operator``.
     """
     for i in prange(u.shape[0]):
         lu[i] = 0.0
@@ -115,30 +202,29 @@ def laplacian_velocity(pstart, pend, pj, r, w, y, u, v, kind, plane, normal, re,
         sv = 0.0
         for k in range(pstart[i], pend[i]):
             j = pj[k]
-            wk = _lap_weight(r[k], w[k], re, lap_mode)
             if kind[j] == FLUID:
                 uj = u[j]
                 vj = v[j]
             else:
                 uj = _wall_value(u[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
                 vj = _wall_value(v[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-            su += (uj - u[i]) * wk
-            sv += (vj - v[i]) * wk
-        lu[i] = coef * su
-        lv[i] = coef * sv
+            su += (uj - u[i]) * c[k]
+            sv += (vj - v[i]) * c[k]
+        lu[i] = su
+        lv[i] = sv
 
 
 @njit(cache=True, parallel=True)
-def laplacian_scalar(pstart, pend, pj, r, w, phi, kind, re, coef, lap_mode, out):
-    """Laplacian (Eq. 6 or the higher-order form) of a scalar at non-dummy particles over
-    non-dummy neighbours (tests and diagnostics)."""
+def laplacian_scalar(pstart, pend, pj, c, phi, kind, out):
+    """Laplacian of a scalar at non-dummy particles with the pair weights c of
+    ``laplacian_weights`` (computed with with_dummy=False; tests and diagnostics)."""
     for i in prange(phi.shape[0]):
         s = 0.0
         for k in range(pstart[i], pend[i]):
             j = pj[k]
             if kind[j] != DUMMY:
-                s += (phi[j] - phi[i]) * _lap_weight(r[k], w[k], re, lap_mode)
-        out[i] = coef * s
+                s += (phi[j] - phi[i]) * c[k]
+        out[i] = s
 
 
 @njit(cache=True, parallel=True)

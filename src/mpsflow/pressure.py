@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernels import DUMMY, FLUID, weight_hl
+from .kernels import DUMMY, FLUID
 
 
 @njit(cache=True)
@@ -86,13 +86,14 @@ def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
 
 
 @njit(cache=True, parallel=True)
-def viscous_operator(pstart, pend, pj, r, w, y, kind, plane, normal, re, coef, lap_mode, wall_mode, l0):
+def viscous_operator(pstart, pend, pj, c, y, kind, plane, normal, wall_mode, l0):
     """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
 
         <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
 
-    with a = coef * w_ij over fluid neighbours (Eq. 6, or the higher-order weight) and the wall and
-    dummy neighbours folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
+    with a = c_ij (the pair weights of ``operators.laplacian_weights``: Eq. 6, the higher-order
+    or the least-squares Laplacian) over fluid neighbours, and the wall and dummy neighbours
+    folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
     Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
     per step and reused by every viscous sub-step (positions do not move between them).
     """
@@ -110,11 +111,11 @@ def viscous_operator(pstart, pend, pj, r, w, y, kind, plane, normal, re, coef, l
     rowlen = np.zeros(m + 1, dtype=np.int64)
     for rr in prange(m):
         i = fidx[rr]
-        c = 0
+        cnt = 0
         for k in range(pstart[i], pend[i]):
             if row[pj[k]] >= 0:
-                c += 1
-        rowlen[rr + 1] = c
+                cnt += 1
+        rowlen[rr + 1] = cnt
     for rr in range(m):
         rowlen[rr + 1] += rowlen[rr]
     indices = np.empty(rowlen[m], dtype=np.int32)
@@ -126,7 +127,7 @@ def viscous_operator(pstart, pend, pj, r, w, y, kind, plane, normal, re, coef, l
         d = 0.0
         for k in range(pstart[i], pend[i]):
             j = pj[k]
-            wk = coef * (w[k] if lap_mode == 0 else weight_hl(r[k], re))
+            wk = c[k]
             d += wk
             if kind[j] == FLUID:
                 indices[q] = row[j]
@@ -169,15 +170,23 @@ def csr_to_ell(indptr, indices, data):
 
 
 @njit(cache=True)
-def monotone_substeps(dt, nu, diag):
+def monotone_substeps(dt, nu, diag, indptr=None, a=None):
     """Fewest forward-Euler sub-steps of dt for which every sub-step is a convex combination of
     neighbour velocities (1 - dts nu diag_r >= 0 in every row): the discrete maximum principle,
-    which also bounds the sub-step below the stability limit 2 / (nu lambda_max)."""
-    dmax = 0.0
+    which also bounds the sub-step below the stability limit 2 / (nu lambda_max).  If some
+    off-diagonal weights a are negative (the least-squares Laplacian on a disordered
+    neighbourhood) the Gershgorin bound dts nu (diag_r + sum |a|) <= 2 is applied as well."""
+    need = 0.0
     for r in range(diag.shape[0]):
-        if diag[r] > dmax:
-            dmax = diag[r]
-    return max(1, int(np.ceil(dt * nu * dmax * (1.0 - 1e-12))))
+        d = diag[r]
+        if a is not None:
+            off = 0.0
+            for k in range(indptr[r], indptr[r + 1]):
+                off += abs(a[k])
+            d = max(d, 0.5 * (diag[r] + off))
+        if d > need:
+            need = d
+    return max(1, int(np.ceil(dt * nu * need * (1.0 - 1e-12))))
 
 
 @njit(cache=True)

@@ -109,7 +109,7 @@ class _Options:
 GRADIENTS = ("pmin", "paper", "corrected")
 VISCOSITIES = ("explicit", "implicit")
 SOURCES = ("pnd", "mixed")
-LAPLACIANS = ("original", "khayyer_gotoh")
+LAPLACIANS = ("original", "khayyer_gotoh", "least_squares")
 WALL_VELOCITIES = ("zero", "mirror")
 PPE_SOLVERS = ("amg", "jacobi")
 
@@ -122,7 +122,10 @@ class Scheme(_Options):
       re_factor          effective radius r_e / l0 (paper: 2.1)
       gradient           pressure gradient: 'pmin' (P_j - P_min, Koshizuka), 'paper' (Eq. 5 as
                          printed, P_j - P_i), 'corrected' (renormalised, Khayyer & Gotoh 2009)
-      laplacian          'original' (Eqs. 6-7) or 'khayyer_gotoh' (higher-order, 2010)
+      laplacian          of the viscous term: 'original' (Eqs. 6-7), 'khayyer_gotoh' (higher-order,
+                         2010) or 'least_squares' (LSMPS, Tamai & Koshizuka 2014: exact for
+                         quadratic fields on any arrangement; Eq. 6 on the free surface; explicit
+                         viscosity only).  The PPE always uses Eq. 6.
       viscosity          'explicit' (sub-stepped when the diffusion limit is below dt) or 'implicit'
       wall_velocity      velocity given to wall/dummy particles in the viscous term: 'zero' (paper)
                          or 'mirror' (antisymmetric image of the fluid, a no-slip extension)
@@ -187,6 +190,9 @@ class Scheme(_Options):
         _choices("laplacian", self.laplacian, LAPLACIANS)
         _choices("viscosity", self.viscosity, VISCOSITIES)
         _choices("wall_velocity", self.wall_velocity, WALL_VELOCITIES)
+        if self.laplacian == "least_squares" and self.viscosity == "implicit":
+            raise ConfigError("laplacian='least_squares' needs viscosity='explicit': its "
+                              "operator is not symmetric, and the implicit solve is a CG")
         _choices("source", self.source, SOURCES)
         _in_range("relaxation", self.relaxation, 0.0, 1.0, hi_open=False)
         _in_range("mixed_pnd_weight", self.mixed_pnd_weight, 0.0, 1.0, lo_open=False, hi_open=False)

@@ -33,7 +33,8 @@ class SimulationError(RuntimeError):
     """A run that went wrong: NaN, a particle escaping, a PPE that does not converge."""
 
 
-_LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL}
+_LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
+        "least_squares": operators.LAP_LS}
 _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
          "corrected": operators.GRAD_CORRECTED}
 _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
@@ -84,7 +85,7 @@ class Simulation:
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
         self.fx, self.fy = params.force
         self.lap_mode = _LAP[s.laplacian]
-        self.lap_coef = self.lc.laplacian_coef if s.laplacian == "original" else self.lc.hl_coef
+        self.lap_coef = self.lc.hl_coef if s.laplacian == "khayyer_gotoh" else self.lc.laplacian_coef
         self.grad_mode = _GRAD[s.gradient]
         self.wall_mode = _WALLV[s.wall_velocity]
         self.d_over_n0 = 2.0 / self.lc.n0
@@ -148,12 +149,18 @@ class Simulation:
         """Sub-steps that keep every forward-Euler sub-step monotone for the particles as they
         are now, with a 10 % margin for their motion within the interval
         (``pressure.monotone_substeps``)."""
-        ps, pe, pj, _, _, r, w, _ = operators.active_pairs(self.x, self.y, self.kind, self.start,
-                                                           self.nbr, self.re, self.Lx)
-        *_, diag = pressure.viscous_operator(ps, pe, pj, r, w, self.y, self.kind, self.plane,
-                                             self.normal, self.re, self.lap_coef, self.lap_mode,
-                                             self.wall_mode, self.l0)
-        return pressure.monotone_substeps(1.1 * dt, self.params.nu, diag)
+        _, ip, _, a, diag = self.viscous_operator()
+        return pressure.monotone_substeps(1.1 * dt, self.params.nu, diag, ip, a)
+
+    def viscous_operator(self):
+        """The viscous operator at the current positions (``pressure.viscous_operator``)."""
+        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(self.x, self.y, self.kind,
+                                                             self.start, self.nbr, self.re,
+                                                             self.Lx)
+        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, self.kind, self.surface,
+                                        self.re, self.lap_coef, self.lap_mode, self.l0, True)
+        return pressure.viscous_operator(ps, pe, pj, c, self.y, self.kind, self.plane,
+                                         self.normal, self.wall_mode, self.l0)
 
     # -- one step ---------------------------------------------------------------------------------
     def _common_args(self, dt, nsub):
@@ -232,7 +239,7 @@ class Simulation:
         vres, viters = stepper.viscous_stage(
             x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
             self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
-            self.fy, s.viscosity == "implicit")
+            self.fy, s.viscosity == "implicit", self.surface)
         stepper._move(x, y, u, v, kind, dt)
         ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, self.start, self.nbr,
                                                              self.re, self.Lx)

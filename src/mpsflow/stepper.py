@@ -56,12 +56,14 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
 
 @njit(cache=True)
 def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit):
+                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
-    ps, pe, pj, _, _, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, r, w, y, kind, plane, normal,
-                                                    re, lap_coef, lap_mode, wall_mode, l0)
+    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
+                                    lap_mode, l0, True)
+    fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, c, y, kind, plane, normal,
+                                                    wall_mode, l0)
     uf = u[fidx]
     vf = v[fidx]
     worst = 0.0
@@ -90,7 +92,8 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
             diag_extra, divu, un, vn):
     """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system."""
     vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
-                                 lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit)
+                                 lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
+                                 surface)
     _move(x, y, u, v, kind, dt)
     ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
     if collision:
