@@ -72,6 +72,7 @@ def _open(path):
 
 # ---- health checks ------------------------------------------------------------------------------
 UNSTABLE = ["--set", "dt_max=0.01", "--set", "courant=1", "--set", "body_force_factor=10"]
+NO_RETRY = ["--set", "step_retries=0"]
 
 
 @pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
@@ -79,7 +80,7 @@ def test_time_step_far_above_stable_limit_exits_3(tmp_path, capsys, case):
     """dt = 0.01 s at l0 = 1 mm (100 x dt_max): the speed check trips within a few steps."""
     out = tmp_path / "results" / "run.nc"
     rc, err = _cli(["simulate", "--case", case, "--angle", "60" if case == "falling_film" else "5",
-                    "--spacing", "0.001", "--t-end", "0.1", "--quiet", *UNSTABLE,
+                    "--spacing", "0.001", "--t-end", "0.1", "--quiet", *UNSTABLE, *NO_RETRY,
                     "--out", str(out)], capsys)
     assert rc == 3, err
     assert "Traceback" not in err
@@ -88,6 +89,25 @@ def test_time_step_far_above_stable_limit_exits_3(tmp_path, capsys, case):
     assert "moves it more than one spacing per step" in err
     assert "dt = 0.01 s" in err and "lower dt_max or courant" in err
     assert not out.exists() and not (tmp_path / "results").exists()
+
+
+def test_rejected_steps_are_redone_with_a_shorter_dt(tmp_path, capsys):
+    """With step retries (the default) the film recovers from the same far too long dt: the
+    failing steps are undone and redone at dt / 2^k, recorded in the run file; the channel
+    does not, and says after how many halvings it gave up."""
+    out = tmp_path / "film.nc"
+    rc, err = _cli(["simulate", "--case", "falling_film", "--angle", "60", "--spacing", "0.001",
+                    "--t-end", "0.1", "--quiet", *UNSTABLE, "--out", str(out)], capsys)
+    assert rc == 0, err
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["steps_rejected"] >= 1
+        assert ds.attrs["dt_min"] < 0.01
+        np.testing.assert_allclose(ds.time.values, np.arange(11) * 0.01, atol=1e-12)
+    out2 = tmp_path / "channel.nc"
+    rc, err = _cli(["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.001",
+                    "--t-end", "0.1", "--quiet", *UNSTABLE, "--out", str(out2)], capsys)
+    assert rc == 3, err
+    assert "still after halving dt 4 times" in err and not out2.exists()
 
 
 @pytest.mark.parametrize("case,side", [("poiseuille", "bottom"), ("poiseuille", "top"),

@@ -149,6 +149,9 @@ class Scheme(_Options):
       courant            dt <= courant * l0 / max|u|
       body_force_factor  dt <= body_force_factor * sqrt(l0 / |F|)
       dt_max             dt <= dt_max (s)
+      step_retries       a step after which a particle moves more than one spacing or crosses a
+                         wall is undone and redone, with the rest of its output interval, at half
+                         the dt, up to this many times in an interval (0: stop at once)
       diffusion_factor   explicit viscosity sub-step <= diffusion_factor * l0^2 / nu, and below
                          the monotone limit 1 / (nu max_i diag_i) of the particles at the start of
                          each output interval, with a 10 % margin (0.347 l0^2 / nu on the lattice
@@ -182,6 +185,7 @@ class Scheme(_Options):
     body_force_factor: float = 0.25
     dt_max: float = 1e-4
     diffusion_factor: float = 0.2
+    step_retries: int = 4
     skin: float = 0.3
 
     def __post_init__(self):
@@ -210,6 +214,9 @@ class Scheme(_Options):
         _positive("dt_max", self.dt_max)
         _in_range("diffusion_factor", self.diffusion_factor, 0.0, 0.5, hi_open=False)
         _in_range("skin", self.skin, 0.0, 1.0, lo_open=False, hi_open=False)
+        if isinstance(self.step_retries, bool) or not isinstance(self.step_retries, int) or \
+                not 0 <= self.step_retries <= 20:
+            raise ConfigError(f"step_retries={self.step_retries!r} must be an integer in 0..20")
 
 
 #: Named option sets.  'paper': the paper's simulator lineage (the defaults).  'consistent': the

@@ -33,6 +33,11 @@ class SimulationError(RuntimeError):
     """A run that went wrong: NaN, a particle escaping, a PPE that does not converge."""
 
 
+class StepRejected(SimulationError):
+    """A step whose result failed the speed or wall check; the state before it is restored, so
+    the caller may retry with a shorter dt (``Simulation.run`` does)."""
+
+
 _LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
         "least_squares": operators.LAP_LS}
 _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
@@ -95,6 +100,7 @@ class Simulation:
         self.ppe_iters: list[int] = []
         self.visc_iters: list[int] = []
         self.substeps_max = 0  # explicit viscous sub-steps actually taken (largest per step)
+        self.steps_rejected = 0  # steps redone with a shorter dt (see run)
         self.rebuilds = 0
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
@@ -179,6 +185,22 @@ class Simulation:
         if operators.max_displacement(self.x, self.y, self._xref, self._yref,
                                       self.Lx) > 0.5 * s.skin * self.l0:
             self._rebuild()
+        snap = None
+        if s.step_retries > 0:  # the state a rejected step goes back to
+            snap = (self.x.copy(), self.y.copy(), self.u.copy(), self.v.copy(), self.p.copy(),
+                    self.surface.copy(), self.time, self.step_count)
+        try:
+            self._step(dt, nsub)
+        except StepRejected:
+            if snap is None:
+                raise
+            x, y, u, v, p, surf, self.time, self.step_count = snap
+            self.x[:], self.y[:], self.u[:], self.v[:], self.p[:] = x, y, u, v, p
+            self.surface[:] = surf
+            raise
+
+    def _step(self, dt, nsub):
+        s, b = self.scheme, self._buf
         if self.profile_phases:
             return self._step_phased(dt, nsub)
         T = self.timers
@@ -300,7 +322,7 @@ class Simulation:
             speed = math.hypot(self.u[i], self.v[i])
             why = (f"its speed {speed:.3g} m/s moves it more than one spacing per step "
                    f"(dt = {dt:.3g} s): the run is unstable; lower dt_max or courant")
-        raise SimulationError(f"{where}: {why}")
+        raise (SimulationError if code == 1 else StepRejected)(f"{where}: {why}")
 
     # -- run --------------------------------------------------------------------------------------
     def run(self, t_end: float | None = None, output_interval: float | None = None,
@@ -322,8 +344,25 @@ class Simulation:
             self.nsub_used.append(nsub)
             it0 = len(self.ppe_iters)
             t_target = k * interval
-            for _ in range(steps):
-                self.step(dt, nsub)
+            left, halvings = steps, 0
+            while left > 0:
+                try:
+                    self.step(dt, nsub)
+                except StepRejected as err:
+                    # a burst: redo the step, and the rest of this interval, with dt halved
+                    halvings += 1
+                    if halvings > self.scheme.step_retries:
+                        raise SimulationError(
+                            f"{err} (and still after halving dt {halvings - 1} times: "
+                            f"step_retries = {self.scheme.step_retries})") from None
+                    span = left * dt
+                    left *= 2
+                    dt = span / left
+                    nsub = max(1, math.ceil(nsub / 2))
+                    self.steps_rejected += 1
+                    self.dt_used.append(dt)
+                    continue
+                left -= 1
                 if max_steps is not None and self.step_count >= max_steps:
                     break
             self.time = t_target if max_steps is None else self.time
@@ -353,6 +392,7 @@ class Simulation:
             ppe_iterations_mean=float(it.mean()),
             ppe_iterations_max=int(it.max()),
             neighbour_rebuilds=self.rebuilds,
+            steps_rejected=self.steps_rejected,
             wall_time_s=float(getattr(self, "wall_time", 0.0)),
             n0=self.lc.n0, lambda_m2=self.lc.lam, re_m=self.re,
         )
