@@ -37,7 +37,9 @@ ablation:
     corrected: {gradient: corrected}
     mixed_source: {source: mixed}
     mixed_corrected: {gradient: corrected, source: mixed}
-    consistent: {gradient: corrected, source: mixed, wall_velocity: mirror}
+    least_squares: {laplacian: least_squares}        # the viscous Laplacian alone
+    consistent_eq6: {gradient: corrected, source: mixed, wall_velocity: mirror, mixed_pnd_time: 0.01}
+    consistent: {gradient: corrected, source: mixed, wall_velocity: mirror, laplacian: least_squares, mixed_pnd_time: 0.01}
   normal_gravity_scales: [0, 0.25, 0.5, 1]
   cases: [poiseuille, falling_film]
   angles: [2, 5, 15]

@@ -57,6 +57,8 @@ ablation:
       gradient: corrected
       source: mixed
       wall_velocity: mirror
+      laplacian: least_squares
+      mixed_pnd_time: 0.01
   normal_gravity_scales:
   - 0
   - 0.25

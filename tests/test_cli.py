@@ -188,3 +188,19 @@ def test_unknown_preset_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--preset" in err and "consistent" in err
     assert not (tmp_path / "r.nc").exists()
+
+
+def test_consistent_configs_match_the_preset():
+    """config/consistent.yaml and the ablation's 'consistent' variant are the shipped preset."""
+    import yaml
+
+    from mpsflow.scheme import Scheme, scheme_preset
+
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    preset = scheme_preset("consistent")
+    assert Scheme.from_dict(yaml.safe_load((root / "config/consistent.yaml").read_text())
+                            ["scheme"]) == preset
+    cfg = yaml.safe_load((root / "config.yaml").read_text())
+    assert Scheme.from_dict(cfg["ablation"]["variants"]["consistent"]) == preset

@@ -91,3 +91,11 @@ def test_fused_step_equals_phase_by_phase_step(opts):
     for name in ("x", "y", "u", "v", "p"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.ppe_iters == b.ppe_iters
+
+
+def test_mixed_pnd_time_keeps_the_pnd_term_weight_per_time():
+    prm = RunParams(case="poiseuille", spacing=1e-3)
+    sim = Simulation(prm, Scheme(source="mixed", mixed_pnd_time=0.01))
+    assert sim.mixed_pnd_weight(1e-4) == pytest.approx(0.01, rel=1e-12)
+    assert sim.mixed_pnd_weight(5e-5) == pytest.approx(0.005, rel=1e-12)
+    assert Simulation(prm, Scheme(source="mixed")).mixed_pnd_weight(5e-5) == 0.01

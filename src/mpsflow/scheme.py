@@ -132,6 +132,11 @@ class Scheme(_Options):
     Pressure Poisson equation
       source             'pnd' (PND deviation, §2.3) or 'mixed' (Tanaka & Masunaga 2010)
       relaxation         gamma: the PND-deviation source is multiplied by it
+      mixed_pnd_weight   gamma' of the mixed source's PND term, gamma' (n* - n0) / (n0 dt^2)
+      mixed_pnd_time     if > 0 (s), gamma' = dt / mixed_pnd_time instead: the density error is
+                         relaxed over a fixed physical time, so the PND term keeps its weight
+                         against the divergence term (1 / dt) when dt changes (0: use
+                         mixed_pnd_weight as it is)
       compressibility    alpha (1/Pa) on the matrix diagonal, alpha/dt^2 * P; it is the pressure
                          reference of the closed channel (no free surface): without it the PPE of a
                          closed periodic channel is singular
@@ -171,6 +176,7 @@ class Scheme(_Options):
     source: str = "pnd"
     relaxation: float = 0.2
     mixed_pnd_weight: float = 0.01
+    mixed_pnd_time: float = 0.0
     compressibility: float = 1e-8
     clip_negative_pressure: bool = True
     ppe_solver: str = "amg"
@@ -200,6 +206,7 @@ class Scheme(_Options):
         _choices("source", self.source, SOURCES)
         _in_range("relaxation", self.relaxation, 0.0, 1.0, hi_open=False)
         _in_range("mixed_pnd_weight", self.mixed_pnd_weight, 0.0, 1.0, lo_open=False, hi_open=False)
+        _positive("mixed_pnd_time", self.mixed_pnd_time, allow_zero=True)
         _positive("compressibility", self.compressibility, allow_zero=True)
         _choices("ppe_solver", self.ppe_solver, PPE_SOLVERS)
         _in_range("ppe_rtol", self.ppe_rtol, 0.0, 1.0)
@@ -222,10 +229,13 @@ class Scheme(_Options):
 #: Named option sets.  'paper': the paper's simulator lineage (the defaults).  'consistent': the
 #: scheme that does not damp (docs/damping.md): the renormalised gradient (exact for the
 #: hydrostatic pressure on any arrangement), the mixed PPE source (no pressure pulses from the
-#: sliding layers) and the antisymmetric wall velocity (exact linear shear at the wall).
+#: sliding layers) with its PND term relaxed over 0.01 s (the same weight as 0.01 at dt = 1e-4 s,
+#: and the same at any dt), the antisymmetric wall velocity (exact linear shear at the wall) and
+#: the least-squares Laplacian in the viscous term (exact curvature on the sliding lattice).
 PRESETS = {
     "paper": {},
-    "consistent": {"gradient": "corrected", "source": "mixed", "wall_velocity": "mirror"},
+    "consistent": {"gradient": "corrected", "source": "mixed", "wall_velocity": "mirror",
+                   "laplacian": "least_squares", "mixed_pnd_time": 0.01},
 }
 
 

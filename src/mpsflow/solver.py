@@ -176,7 +176,7 @@ class Simulation:
                 s.viscosity == "implicit", s.collision, s.collision_distance * self.l0,
                 s.collision_restitution, self.lc.n0, self.lc.count0, s.surface_beta_pnd,
                 s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
-                s.source == "mixed", s.mixed_pnd_weight, self.lc.laplacian_coef,
+                s.source == "mixed", self.mixed_pnd_weight(dt), self.lc.laplacian_coef,
                 s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"])
 
     def step(self, dt: float, nsub: int = 1):
@@ -198,6 +198,11 @@ class Simulation:
             self.x[:], self.y[:], self.u[:], self.v[:], self.p[:] = x, y, u, v, p
             self.surface[:] = surf
             raise
+
+    def mixed_pnd_weight(self, dt):
+        """gamma' of the mixed PPE source at this dt (Scheme.mixed_pnd_time)."""
+        s = self.scheme
+        return dt / s.mixed_pnd_time if s.mixed_pnd_time > 0 else s.mixed_pnd_weight
 
     def _step(self, dt, nsub):
         s, b = self.scheme, self._buf
@@ -281,7 +286,7 @@ class Simulation:
         if mixed:
             operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
         rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
-                                  s.relaxation, mixed, s.mixed_pnd_weight)
+                                  s.relaxation, mixed, self.mixed_pnd_weight(dt))
         indptr, indices, data = pressure.assemble_ppe(ps, pe, pj, w, kind, row, nrow,
                                                       self.lc.laplacian_coef,
                                                       s.compressibility * prm.rho / (dt * dt))
