@@ -53,6 +53,13 @@ ablation:
     mixed_corrected:
       gradient: corrected
       source: mixed
+    least_squares:
+      laplacian: least_squares
+    consistent_eq6:
+      gradient: corrected
+      source: mixed
+      wall_velocity: mirror
+      mixed_pnd_time: 0.01
     consistent:
       gradient: corrected
       source: mixed
