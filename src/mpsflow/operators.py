@@ -92,17 +92,23 @@ def _wall_value(ui, yi, yj, plane, normal, mode, l0):
 
 
 @njit(cache=True)
-def _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, out):
+def _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, out, ws):
     """Least-squares (LSMPS) Laplacian weights of one particle (Tamai & Koshizuka 2014): fit
     phi_j - phi_i = g.r_ij + (1/2) r_ij.H.r_ij by weighted least squares over the pairs k0:k1
-    with use[k], then lap = tr(H) = sum_k c_k (phi_j - phi_i), exact for quadratic fields on any
+    (dummy neighbours only if ``with_dummy``), then lap = tr(H) = sum_k c_k (phi_j - phi_i), exact for quadratic fields on any
     arrangement.  With p_k = (x, y, x^2, xy, y^2) / l0 powers and M = sum w p p^T:
     c_k = w_k p_k . M^-1 (0, 0, 2, 0, 2) / l0^2.  Returns False (out untouched) if M is singular
-    (a one-sided or sparse neighbourhood)."""
-    m = np.zeros((5, 5))
-    p = np.empty(5)
+    (a one-sided or sparse neighbourhood).  ``ws``: scratch of >= 65 floats (no allocation
+    per particle)."""
+    m = ws[0:25].reshape((5, 5))
+    lo = ws[25:50].reshape((5, 5))
+    p = ws[50:55]
+    z = ws[55:60]
+    q5 = ws[60:65]
+    m[:, :] = 0.0
+    lo[:, :] = 0.0
     for k in range(k0, k1):
-        if not use[k - k0]:
+        if not with_dummy and kind[pj[k]] == DUMMY:
             continue
         a = dx[k] / l0
         b = dy[k] / l0
@@ -115,7 +121,6 @@ def _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, out):
             for t in range(s, 5):
                 m[s, t] += w[k] * p[s] * p[t]
     # Cholesky M = L L^T (upper triangle holds M)
-    lo = np.zeros((5, 5))
     tr = m[0, 0] + m[1, 1] + m[2, 2] + m[3, 3] + m[4, 4]
     for s in range(5):
         acc = m[s, s]
@@ -129,21 +134,18 @@ def _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, out):
             for t in range(s):
                 acc2 -= lo[q, t] * lo[s, t]
             lo[q, s] = acc2 / lo[s, s]
-    rhs = np.array([0.0, 0.0, 2.0, 0.0, 2.0])
-    z = np.empty(5)
     for s in range(5):
-        acc = rhs[s]
+        acc = 2.0 if (s == 2 or s == 4) else 0.0  # M q = (0, 0, 2, 0, 2)
         for t in range(s):
             acc -= lo[s, t] * z[t]
         z[s] = acc / lo[s, s]
-    q5 = np.empty(5)
     for s in range(4, -1, -1):
         acc = z[s]
         for t in range(s + 1, 5):
             acc -= lo[t, s] * q5[t]
         q5[s] = acc / lo[s, s]
     for k in range(k0, k1):
-        if not use[k - k0]:
+        if not with_dummy and kind[pj[k]] == DUMMY:
             out[k] = 0.0
             continue
         a = dx[k] / l0
@@ -168,16 +170,14 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
                 one-sided fit would leave the surface slope undetermined).
     """
     c = np.zeros(pj.shape[0])
+    ws = np.empty((kind.shape[0] if lap_mode == LAP_LS else 1, 65))
     for i in prange(kind.shape[0]):
         if kind[i] == DUMMY:
             continue
         k0 = pstart[i]
         k1 = pend[i]
         if lap_mode == LAP_LS and not surface[i]:
-            use = np.empty(k1 - k0, dtype=np.bool_)
-            for k in range(k0, k1):
-                use[k - k0] = with_dummy or kind[pj[k]] != DUMMY
-            if _ls_laplacian_row(k0, k1, dx, dy, w, use, l0, c):
+            if _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, c, ws[i]):
                 continue
         for k in range(k0, k1):
             if not with_dummy and kind[pj[k]] == DUMMY:

@@ -86,13 +86,14 @@ def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
 
 
 @njit(cache=True, parallel=True)
-def viscous_operator(pstart, pend, pj, c, y, kind, plane, normal, wall_mode, l0):
+def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mode, l0):
     """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
 
         <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
 
-    with a = c_ij (the pair weights of ``operators.laplacian_weights``: Eq. 6, the higher-order
-    or the least-squares Laplacian) over fluid neighbours, and the wall and dummy neighbours
+    with a = scale * c_ij (the pair weights of ``operators.laplacian_weights`` with scale 1: Eq. 6,
+    the higher-order or the least-squares Laplacian; or the kernel w with scale = 2d / (n0 lambda)
+    for Eq. 6 without the extra pass) over fluid neighbours, and the wall and dummy neighbours
     folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
     Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
     per step and reused by every viscous sub-step (positions do not move between them).
@@ -127,7 +128,7 @@ def viscous_operator(pstart, pend, pj, c, y, kind, plane, normal, wall_mode, l0)
         d = 0.0
         for k in range(pstart[i], pend[i]):
             j = pj[k]
-            wk = c[k]
+            wk = scale * c[k]
             d += wk
             if kind[j] == FLUID:
                 indices[q] = row[j]

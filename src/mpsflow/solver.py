@@ -165,7 +165,7 @@ class Simulation:
                                                              self.Lx)
         c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, self.kind, self.surface,
                                         self.re, self.lap_coef, self.lap_mode, self.l0, True)
-        return pressure.viscous_operator(ps, pe, pj, c, self.y, self.kind, self.plane,
+        return pressure.viscous_operator(ps, pe, pj, c, 1.0, self.y, self.kind, self.plane,
                                          self.normal, self.wall_mode, self.l0)
 
     # -- one step ---------------------------------------------------------------------------------

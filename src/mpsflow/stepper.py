@@ -60,10 +60,14 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
     ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
-                                    lap_mode, l0, True)
-    fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, c, y, kind, plane, normal,
-                                                    wall_mode, l0)
+    if lap_mode == operators.LAP_ORIGINAL:  # Eq. 6: the kernel times its constant
+        fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, w, lap_coef, y, kind, plane,
+                                                        normal, wall_mode, l0)
+    else:
+        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
+                                        lap_mode, l0, True)
+        fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane,
+                                                        normal, wall_mode, l0)
     uf = u[fidx]
     vf = v[fidx]
     worst = 0.0
