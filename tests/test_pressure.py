@@ -124,7 +124,7 @@ def test_monotone_substeps_keep_the_maximum_principle():
     largest |u| of a checkerboard-like field cannot grow; with one sub-step fewer it can."""
     fidx, ip, ind, a, d = _viscous_op()
     nu, dt = 1e-3, 2e-3  # dt nu max(d) of a few
-    n = pressure.monotone_substeps(dt, nu, d)
+    n = pressure.monotone_substeps(dt, nu, ip, a, d)
     assert n >= 2 and dt / n * nu * d.max() <= 1.0 + 1e-12
     assert dt / (n - 1) * nu * d.max() > 1.0
     u0 = np.where(np.random.default_rng(2).random(fidx.size) < 0.5, -1.0, 1.0)

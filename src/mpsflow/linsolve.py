@@ -192,7 +192,7 @@ class _Hierarchy:
         self.key = key.copy()
         self._setup_order = np.argsort(key, kind="stable")
         self._setup_sorted = key[self._setup_order]
-        self._setup_P0 = self.P0
+        self._setup_P0 = Ps[0]  # adopt() derives the current level-0 prolongator from it
         self.changed = 0  # particles that differ from the setup's unknowns
         self.near_uses = 0
         self.near_limit = 3
@@ -210,8 +210,6 @@ class _Hierarchy:
                 lst.append(arr)
             else:
                 lst[index] = arr
-        if index == 0 or (index is None and len(self.P_p) == 1):
-            self.P0 = P
 
     def adopt(self, key, max_new=0):
         """True if this hierarchy can precondition the unknowns ``key`` (particle of each row).

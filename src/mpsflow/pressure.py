@@ -171,20 +171,19 @@ def csr_to_ell(indptr, indices, data):
 
 
 @njit(cache=True)
-def monotone_substeps(dt, nu, diag, indptr=None, a=None):
+def monotone_substeps(dt, nu, indptr, a, diag):
     """Fewest forward-Euler sub-steps of dt for which every sub-step is a convex combination of
     neighbour velocities (1 - dts nu diag_r >= 0 in every row): the discrete maximum principle,
-    which also bounds the sub-step below the stability limit 2 / (nu lambda_max).  If some
+    which also bounds the sub-step below the stability limit 2 / (nu lambda_max).  Where some
     off-diagonal weights a are negative (the least-squares Laplacian on a disordered
-    neighbourhood) the Gershgorin bound dts nu (diag_r + sum |a|) <= 2 is applied as well."""
+    neighbourhood) and sum |a| > diag, the Gershgorin bound dts nu (diag_r + sum |a|) <= 2
+    decides instead."""
     need = 0.0
     for r in range(diag.shape[0]):
-        d = diag[r]
-        if a is not None:
-            off = 0.0
-            for k in range(indptr[r], indptr[r + 1]):
-                off += abs(a[k])
-            d = max(d, 0.5 * (diag[r] + off))
+        off = 0.0
+        for k in range(indptr[r], indptr[r + 1]):
+            off += abs(a[k])
+        d = max(diag[r], 0.5 * (diag[r] + off))
         if d > need:
             need = d
     return max(1, int(np.ceil(dt * nu * need * (1.0 - 1e-12))))

@@ -110,6 +110,8 @@ class Simulation:
         self._use_jacobi = (self.scheme.ppe_solver == "jacobi"
                             or n_rows_max < 2 * self._amg.max_coarse)
         self._rebuild()
+        self._snap = {k: np.empty_like(getattr(self, k))  # step(): the state before a step
+                      for k in ("x", "y", "u", "v", "p", "surface")}
         self.timers["neighbours"] = 0.0  # the first build also loads the compiled code
 
     # -- neighbour list -------------------------------------------------------------------------
@@ -156,17 +158,13 @@ class Simulation:
         are now, with a 10 % margin for their motion within the interval
         (``pressure.monotone_substeps``)."""
         _, ip, _, a, diag = self.viscous_operator()
-        return pressure.monotone_substeps(1.1 * dt, self.params.nu, diag, ip, a)
+        return pressure.monotone_substeps(1.1 * dt, self.params.nu, ip, a, diag)
 
     def viscous_operator(self):
-        """The viscous operator at the current positions (``pressure.viscous_operator``)."""
-        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(self.x, self.y, self.kind,
-                                                             self.start, self.nbr, self.re,
-                                                             self.Lx)
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, self.kind, self.surface,
-                                        self.re, self.lap_coef, self.lap_mode, self.l0, True)
-        return pressure.viscous_operator(ps, pe, pj, c, 1.0, self.y, self.kind, self.plane,
-                                         self.normal, self.wall_mode, self.l0)
+        """The viscous operator at the current positions (``stepper.viscous_matrix``)."""
+        return stepper.viscous_matrix(self.x, self.y, self.kind, self.plane, self.normal,
+                                      self.start, self.nbr, self.re, self.Lx, self.lap_coef,
+                                      self.lap_mode, self.wall_mode, self.l0, self.surface)
 
     # -- one step ---------------------------------------------------------------------------------
     def _common_args(self, dt, nsub):
@@ -185,18 +183,19 @@ class Simulation:
         if operators.max_displacement(self.x, self.y, self._xref, self._yref,
                                       self.Lx) > 0.5 * s.skin * self.l0:
             self._rebuild()
-        snap = None
+        saved = ("x", "y", "u", "v", "p", "surface")
         if s.step_retries > 0:  # the state a rejected step goes back to
-            snap = (self.x.copy(), self.y.copy(), self.u.copy(), self.v.copy(), self.p.copy(),
-                    self.surface.copy(), self.time, self.step_count)
+            for name in saved:
+                np.copyto(self._snap[name], getattr(self, name))
+            clock = (self.time, self.step_count)
         try:
             self._step(dt, nsub)
         except StepRejected:
-            if snap is None:
+            if s.step_retries == 0:
                 raise
-            x, y, u, v, p, surf, self.time, self.step_count = snap
-            self.x[:], self.y[:], self.u[:], self.v[:], self.p[:] = x, y, u, v, p
-            self.surface[:] = surf
+            for name in saved:
+                np.copyto(getattr(self, name), self._snap[name])
+            self.time, self.step_count = clock
             raise
 
     def mixed_pnd_weight(self, dt):

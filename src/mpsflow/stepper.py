@@ -55,19 +55,27 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
 
 
 @njit(cache=True)
+def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
+                   l0, surface):
+    """The viscous operator at the current positions (``pressure.viscous_operator``): pairs,
+    Laplacian weights (Eq. 6 straight from the kernel, the others by
+    ``operators.laplacian_weights``) and the sparse form."""
+    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    if lap_mode == operators.LAP_ORIGINAL:
+        return pressure.viscous_operator(ps, pe, pj, w, lap_coef, y, kind, plane, normal,
+                                         wall_mode, l0)
+    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
+                                    lap_mode, l0, True)
+    return pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
+
+
+@njit(cache=True)
 def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                   wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    if lap_mode == operators.LAP_ORIGINAL:  # Eq. 6: the kernel times its constant
-        fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, w, lap_coef, y, kind, plane,
-                                                        normal, wall_mode, l0)
-    else:
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
-                                        lap_mode, l0, True)
-        fidx, ip, ind, a, d = pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane,
-                                                        normal, wall_mode, l0)
+    fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
+                                         lap_coef, lap_mode, wall_mode, l0, surface)
     uf = u[fidx]
     vf = v[fidx]
     worst = 0.0

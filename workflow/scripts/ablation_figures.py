@@ -15,8 +15,7 @@ from mpsflow.plots import (plot_ablation_convergence, plot_ablation_dt,  # noqa:
                            plot_ablation_normal_gravity)
 
 redirect(snakemake)  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as ds:  # noqa: F821
-    ds.load()
+ds = xr.load_dataset(snakemake.input[0])  # noqa: F821
 if snakemake.rule == "ablation_dt_figure":  # noqa: F821
     print(plot_ablation_dt(ds, snakemake.output[0]))  # noqa: F821
 else:

@@ -11,8 +11,7 @@ from mpsflow.study import ablation_tables  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 p = snakemake.params  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as ds:  # noqa: F821
-    ds.load()
+ds = xr.load_dataset(snakemake.input[0])  # noqa: F821
 written = ablation_tables(ds, p.outdir, prefix=p.prefix, column_dim=p.column_dim,
                           order_dim=p.order_dim)
 expected = {Path(x).resolve() for x in snakemake.output}  # noqa: F821

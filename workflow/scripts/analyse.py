@@ -11,8 +11,7 @@ from mpsflow import io  # noqa: E402
 from mpsflow.study import analyse_run  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as run:  # noqa: F821
-    run.load()
+run = xr.load_dataset(snakemake.input[0])  # noqa: F821
 ds = analyse_run(run, **snakemake.params.analysis)  # noqa: F821
 io.write_netcdf_atomic(ds, snakemake.output[0])  # noqa: F821
 print(f"error_pct={ds['error_pct'].values} delta_nu={ds['delta_nu'].values}")

@@ -12,8 +12,7 @@ from mpsflow.plots import plot_ensemble  # noqa: E402
 from mpsflow.study import write_ensemble_table  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as ens:  # noqa: F821
-    ens.load()
+ens = xr.load_dataset(snakemake.input[0])  # noqa: F821
 if snakemake.rule == "ensemble_table":  # noqa: F821
     print(write_ensemble_table(ens, snakemake.output[0]))  # noqa: F821
 else:

@@ -11,7 +11,6 @@ from mpsflow.plots import FIGURES  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 case = snakemake.wildcards.case  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as summary:  # noqa: F821
-    summary.load()
+summary = xr.load_dataset(snakemake.input[0])  # noqa: F821
 for name, plot in FIGURES.items():
     print(plot(summary, case, getattr(snakemake.output, name)))  # noqa: F821

@@ -10,8 +10,7 @@ from _log import redirect  # noqa: E402
 from mpsflow.study import tables  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
-with xr.open_dataset(snakemake.input[0]) as summary:  # noqa: F821
-    summary.load()
+summary = xr.load_dataset(snakemake.input[0])  # noqa: F821
 written = tables(summary, snakemake.params.outdir)  # noqa: F821
 expected = {Path(p).resolve() for p in snakemake.output}  # noqa: F821
 missing = expected - {p.resolve() for p in written}
