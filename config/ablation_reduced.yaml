@@ -44,6 +44,8 @@ analysis:
 ablation:
   variants:
     paper_default: {}
+    paper_clip:
+      clip_negative_pressure: true
     paper_gradient:
       gradient: paper
     corrected:

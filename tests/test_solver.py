@@ -4,7 +4,7 @@ import pytest
 
 from mpsflow.analytic import poiseuille
 from mpsflow.kernels import FLUID
-from mpsflow.scheme import RunParams, Scheme
+from mpsflow.scheme import RunParams, Scheme, scheme_preset
 from mpsflow.solver import Simulation
 
 
@@ -39,14 +39,20 @@ def test_no_particle_lost_or_created(case):
     assert np.all(ds["count"].sum("y") == ids0.size)
 
 
-@pytest.mark.parametrize("spacing", [1e-3, 5e-4])
-def test_poiseuille_without_normal_gravity_matches_series(spacing):
+@pytest.mark.parametrize("preset,spacing", [
+    pytest.param("paper", 1e-3, marks=pytest.mark.xfail(strict=True, reason=(
+        "paper scheme, negative pressures not clipped: the PND source's pressure noise at 1 mm "
+        "reads 4.8 % at t = 0.3 s (1.7 % at 0.2 s); with the clip the pressure of this run is "
+        "zero everywhere, so it met 3 % only by not enforcing incompressibility (docs/damping.md "
+        "§2)"))),
+    ("paper", 5e-4), ("consistent", 1e-3), ("consistent", 5e-4)])
+def test_poiseuille_without_normal_gravity_matches_series(preset, spacing):
     """Paper §5: without gravity across the flow there is no damping; the solver must then
     reproduce Eq. 10 (NRMSE <= 3 % of the maximum, issue 2), here at t = 0.3 s (steady: the
     slowest mode decays as exp(-pi^2 nu t / L^2) = 1e-9)."""
     prm = RunParams(case="poiseuille", angle=5.0, spacing=spacing, normal_gravity_scale=0.0,
                     t_end=0.3, output_interval=0.1)
-    sim = Simulation(prm, Scheme())
+    sim = Simulation(prm, scheme_preset(preset))
     ds = sim.run().to_dataset(sim)
     v = ds.vx.isel(time=-1).values
     ve = poiseuille(ds.y.values, 0.3, prm.force[0], prm.nu, prm.L)

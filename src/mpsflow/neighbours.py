@@ -74,15 +74,27 @@ def cell_list(cells, ncell):
 
 @njit(cache=True, parallel=True)
 def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
+    """One distance pass into fixed-capacity rows (capacity: the particles of the 3 x 3 cells
+    around the fullest cell), then compaction into CSR; rows in cell order as in the docstring
+    of the module."""
     n = x.shape[0]
     c2 = cutoff * cutoff
+    ncell = start.shape[0] - 1
+    cmax = 0
+    for c in range(ncell):
+        if start[c + 1] - start[c] > cmax:
+            cmax = start[c + 1] - start[c]
+    cap = max(9 * cmax, 1)
+    tmp = np.empty(n * cap, dtype=np.int32)
     counts = np.zeros(n + 1, dtype=np.int64)
     for i in prange(n):
         if kind[i] == DUMMY:
             continue  # dummy particles only complete the sums of others (§2.2.1)
         ci = cells[i]
         ix, iy = ci % ncx, ci // ncx
-        cnt = 0
+        xi = x[i]
+        yi = y[i]
+        p = i * cap
         for dyc in range(-1, 2):
             jy = iy + dyc
             if jy < 0 or jy >= ncy:
@@ -92,38 +104,20 @@ def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
                 c = jy * ncx + jx
                 for k in range(start[c], start[c + 1]):
                     j = order[k]
-                    if j == i:
-                        continue
-                    dx = periodic_dx(x[j] - x[i], Lx)
-                    dy = y[j] - y[i]
-                    if dx * dx + dy * dy < c2:
-                        cnt += 1
-        counts[i + 1] = cnt
+                    dx = periodic_dx(x[j] - xi, Lx)
+                    dy = y[j] - yi
+                    if dx * dx + dy * dy < c2 and j != i:
+                        tmp[p] = j
+                        p += 1
+        counts[i + 1] = p - i * cap
     for i in range(n):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], dtype=np.int32)
     for i in prange(n):
-        if kind[i] == DUMMY:
-            continue
-        ci = cells[i]
-        ix, iy = ci % ncx, ci // ncx
-        p = counts[i]
-        for dyc in range(-1, 2):
-            jy = iy + dyc
-            if jy < 0 or jy >= ncy:
-                continue
-            for dxc in range(-1, 2):
-                jx = (ix + dxc) % ncx
-                c = jy * ncx + jx
-                for k in range(start[c], start[c + 1]):
-                    j = order[k]
-                    if j == i:
-                        continue
-                    dx = periodic_dx(x[j] - x[i], Lx)
-                    dy = y[j] - y[i]
-                    if dx * dx + dy * dy < c2:
-                        nbr[p] = j
-                        p += 1
+        q = i * cap
+        for p in range(counts[i], counts[i + 1]):
+            nbr[p] = tmp[q]
+            q += 1
     return counts, nbr
 
 

@@ -140,7 +140,10 @@ class Scheme(_Options):
       compressibility    alpha (1/Pa) on the matrix diagonal, alpha/dt^2 * P; it is the pressure
                          reference of the closed channel (no free surface): without it the PPE of a
                          closed periodic channel is singular
-      clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage)
+      clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage; off: the
+                         paper does not clip, and in the closed channel, whose pressure level
+                         floats with the mean PND error, a clip that catches a negative level
+                         erases the hydrostatic field of that step: docs/damping.md §2)
       ppe_solver         CG preconditioned by 'amg' (Ruge-Stueben multigrid, reused across steps)
                          or 'jacobi'
       ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
@@ -178,7 +181,7 @@ class Scheme(_Options):
     mixed_pnd_weight: float = 0.01
     mixed_pnd_time: float = 0.0
     compressibility: float = 1e-8
-    clip_negative_pressure: bool = True
+    clip_negative_pressure: bool = False
     ppe_solver: str = "amg"
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
