@@ -132,3 +132,22 @@ def test_monotone_substeps_keep_the_maximum_principle():
         u, v = u0.copy(), u0.copy()
         pressure.explicit_viscous_substeps(ip, ind, a, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
         assert (np.abs(u).max() > 1.0 + 1e-12) == grows, nsub
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
+@pytest.mark.parametrize("wall_velocity", ["zero", "mirror"])
+def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wall_velocity):
+    """The direct build (no pair arrays) must give the pairwise operator to the last bit, on a
+    disordered arrangement where the skin holds pairs beyond r_e."""
+    sim = Simulation(RunParams(case=case, spacing=1e-3, perturbation=0.15, seed=3),
+                     Scheme(wall_velocity=wall_velocity))
+    ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    assert (pe - ps[:-1]).sum() < sim.nbr.size  # some Verlet pairs lie beyond r_e
+    ref = pressure.viscous_operator(ps, pe, pj, w, sim.lap_coef, sim.y, sim.kind, sim.plane,
+                                    sim.normal, sim.wall_mode, sim.l0)
+    got = pressure.viscous_operator_eq6(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
+                                        sim.Lx, sim.lap_coef, sim.plane, sim.normal,
+                                        sim.wall_mode, sim.l0)
+    for a, b in zip(ref, got):
+        assert np.array_equal(a, b)

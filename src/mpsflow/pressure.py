@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import DUMMY, FLUID
+from .neighbours import periodic_dx
 
 
 @njit(cache=True)
@@ -85,19 +86,23 @@ def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     return rowlen, indices, data
 
 
-@njit(cache=True, parallel=True)
-def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mode, l0):
-    """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
+@njit(cache=True, inline="always")
+def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
+    """A wall/dummy neighbour's part of diag: 0 for 'zero' (u_j = 0), else the mirrored image
+    u_j = -(h_j/h_i) u_i folded in (h the distances to the wall plane, h_i >= l0/2)."""
+    if wall_mode != 1:
+        return 0.0
+    hj = (plane - yj) * normal
+    hi = (yi - plane) * normal
+    if hi < 0.5 * l0:
+        hi = 0.5 * l0
+    if hj < 0.0:
+        hj = 0.0
+    return wk * hj / hi
 
-        <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
 
-    with a = scale * c_ij (the pair weights of ``operators.laplacian_weights`` with scale 1: Eq. 6,
-    the higher-order or the least-squares Laplacian; or the kernel w with scale = 2d / (n0 lambda)
-    for Eq. 6 without the extra pass) over fluid neighbours, and the wall and dummy neighbours
-    folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
-    Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
-    per step and reused by every viscous sub-step (positions do not move between them).
-    """
+@njit(cache=True)
+def _fluid_rows(kind):
     n = kind.shape[0]
     row = np.full(n, -1, dtype=np.int64)
     m = 0
@@ -109,6 +114,24 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     for i in range(n):
         if row[i] >= 0:
             fidx[row[i]] = i
+    return row, fidx
+
+
+@njit(cache=True, parallel=True)
+def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mode, l0):
+    """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
+
+        <lap u>_r = sum_k a[k] u[indices[k]] - diag[r] u[r]     (rows and columns: fluid rows),
+
+    with a = scale * c_ij (the pair weights of ``operators.laplacian_weights`` with scale 1: Eq. 6,
+    the higher-order or the least-squares Laplacian) over fluid neighbours, and the wall and dummy
+    neighbours folded into ``diag`` ('zero': u = 0; 'mirror': u_j = -(h_j/h_i) u_i).
+    Returns (fidx, indptr, indices, a, diag); ``fidx[r]`` is the particle of row r.  Built once
+    per step and reused by every viscous sub-step (positions do not move between them).
+    ``viscous_operator_eq6`` builds the Eq. 6 operator straight from the Verlet list.
+    """
+    row, fidx = _fluid_rows(kind)
+    m = fidx.shape[0]
     rowlen = np.zeros(m + 1, dtype=np.int64)
     for rr in prange(m):
         i = fidx[rr]
@@ -134,15 +157,62 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
                 indices[q] = row[j]
                 a[q] = wk
                 q += 1
-            elif wall_mode == 1:
-                hj = (plane[j] - y[j]) * normal[j]
-                hi = (y[i] - plane[j]) * normal[j]
-                if hi < 0.5 * l0:
-                    hi = 0.5 * l0
-                if hj < 0.0:
-                    hj = 0.0
-                d += wk * hj / hi
+            else:
+                d += _wall_diag(wk, y[i], y[j], plane[j], normal[j], wall_mode, l0)
         diag[rr] = d
+    return fidx, rowlen, indices, a, diag
+
+
+@njit(cache=True, parallel=True)
+def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
+    """``viscous_operator`` for Eq. 6 (a = scale * w(r_ij), scale = 2d / (n0 lambda)) straight
+    from the Verlet list (``start``, ``nbr``: pairs up to re + skin): one pass keeps each fluid
+    row's pairs r < re in a row of fixed capacity, then the rows are packed, so no pair arrays
+    are built.  Same pairs in the same order as ``operators.active_pairs``, so the same sums to
+    the last bit."""
+    row, fidx = _fluid_rows(kind)
+    m = fidx.shape[0]
+    re2 = re * re
+    cap = 1
+    for i in range(kind.shape[0]):
+        if start[i + 1] - start[i] > cap:
+            cap = start[i + 1] - start[i]
+    tcol = np.empty(m * cap, dtype=np.int32)
+    tval = np.empty(m * cap, dtype=np.float64)
+    rowlen = np.zeros(m + 1, dtype=np.int64)
+    diag = np.empty(m, dtype=np.float64)
+    for rr in prange(m):
+        i = fidx[rr]
+        xi = x[i]
+        yi = y[i]
+        q = rr * cap
+        d = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            ddx = periodic_dx(x[j] - xi, Lx)
+            ddy = y[j] - yi
+            d2 = ddx * ddx + ddy * ddy
+            if d2 < re2:
+                wk = scale * (re / np.sqrt(d2) - 1.0)
+                d += wk
+                if kind[j] == FLUID:
+                    tcol[q] = row[j]
+                    tval[q] = wk
+                    q += 1
+                else:
+                    d += _wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
+        diag[rr] = d
+        rowlen[rr + 1] = q - rr * cap
+    for rr in range(m):
+        rowlen[rr + 1] += rowlen[rr]
+    indices = np.empty(rowlen[m], dtype=np.int32)
+    a = np.empty(rowlen[m], dtype=np.float64)
+    for rr in prange(m):
+        q = rr * cap
+        for p in range(rowlen[rr], rowlen[rr + 1]):
+            indices[p] = tcol[q]
+            a[p] = tval[q]
+            q += 1
     return fidx, rowlen, indices, a, diag
 
 

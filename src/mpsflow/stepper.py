@@ -60,10 +60,10 @@ def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_
     """The viscous operator at the current positions (``pressure.viscous_operator``): pairs,
     Laplacian weights (Eq. 6 straight from the kernel, the others by
     ``operators.laplacian_weights``) and the sparse form."""
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
     if lap_mode == operators.LAP_ORIGINAL:
-        return pressure.viscous_operator(ps, pe, pj, w, lap_coef, y, kind, plane, normal,
-                                         wall_mode, l0)
+        return pressure.viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane,
+                                             normal, wall_mode, l0)
+    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
     c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
                                     lap_mode, l0, True)
     return pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
