@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -204,3 +205,28 @@ def test_consistent_configs_match_the_preset():
                             ["scheme"]) == preset
     cfg = yaml.safe_load((root / "config.yaml").read_text())
     assert Scheme.from_dict(cfg["ablation"]["variants"]["consistent"]) == preset
+
+
+def _merged(base, over):
+    """Snakemake's --configfile semantics: nested keys of ``over`` replace those of ``base``."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merged(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (Path(__file__).resolve().parents[1]
+                                                        / "config").glob("*.yaml")))
+def test_shipped_configs_validate_against_the_schema(name):
+    """Every config file shipped in config/, merged over config.yaml as `--configfile` does,
+    passes the workflow's schema."""
+    import jsonschema
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    schema = yaml.safe_load((root / "workflow/schemas/config.schema.yaml").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    base = yaml.safe_load((root / "config.yaml").read_text())
+    cfg = _merged(base, yaml.safe_load((root / "config" / name).read_text()))
+    errors = [f"{list(e.path)}: {e.message}" for e in validator.iter_errors(cfg)]
+    assert not errors, f"{name}: {errors}"
