@@ -59,7 +59,8 @@ ablation:
 # Seeded-perturbation ensembles (issue 6 item 3): `snakemake -j2 ensemble` -> results/ensemble.nc,
 # results/tables/ensemble.csv, results/figures/ensemble_*.png.  Timing: the main study's `timing`
 # unless overridden here.  Add 0.0002 to `spacings` for the finest grid (expensive), or the
-# consistent scheme to `variants`: consistent: {gradient: corrected, source: mixed, wall_velocity: mirror}
+# consistent scheme to `variants`: consistent: {gradient: corrected, source: mixed, wall_velocity: mirror,
+# laplacian: least_squares, mixed_pnd_time: 0.01}
 ensemble:
   variants:
     paper_default: {}
