@@ -42,16 +42,43 @@ def _ell_residual(cols, vals, x, b, out):
         out[i] = b[i] - s
 
 
-@njit(cache=True, fastmath=True)
-def _gs(cols, vals, x, b, forward):
-    """One Gauss-Seidel sweep on an ELL matrix whose rows store their diagonal first."""
+@njit(cache=True, fastmath=True, inline="always")
+def _gs_row(cols, vals, inv, x, b, i):
     n, width = cols.shape
-    for t in range(n):
-        i = t if forward else n - 1 - t
-        s = 0.0
-        for k in range(1, width):
-            s += vals[i, k] * x[cols[i, k]]
-        x[i] = (b[i] - s) / vals[i, 0]
+    s = 0.0
+    for k in range(1, width):
+        s += vals[i, k] * x[cols[i, k]]
+    x[i] = (b[i] - s) * inv[i]
+
+
+@njit(cache=True, fastmath=True)
+def _gs(cols, vals, inv, x, b, forward):
+    """One Gauss-Seidel sweep on an ELL matrix whose rows store their diagonal first (``inv``:
+    the inverse diagonal).  Rows are visited in the interleaved order 0, h, 1, h+1, ..., h-1,
+    2h-1 (, 2h) with h = n // 2, and backward in exactly the reverse order, so the forward /
+    backward pair stays a symmetric smoother.  Two halves of the domain form two independent
+    dependency chains, which the processor overlaps: a sweep in plain order waits on x[i-1]
+    at every row (measured about 1.5-2x slower here)."""
+    n = cols.shape[0]
+    h = n // 2
+    if forward:
+        for t in range(h):
+            _gs_row(cols, vals, inv, x, b, t)
+            _gs_row(cols, vals, inv, x, b, t + h)
+        if n % 2 == 1:
+            _gs_row(cols, vals, inv, x, b, n - 1)
+    else:
+        if n % 2 == 1:
+            _gs_row(cols, vals, inv, x, b, n - 1)
+        for t in range(h):
+            _gs_row(cols, vals, inv, x, b, 2 * h - 1 - t)
+            _gs_row(cols, vals, inv, x, b, h - 1 - t)
+
+
+@njit(cache=True)
+def _inverse_diagonal(vals, out):
+    for i in range(vals.shape[0]):
+        out[i] = 1.0 / vals[i, 0]
 
 
 @njit(cache=True)
@@ -77,14 +104,14 @@ def diag_first(A):
 
 
 @njit(cache=True)
-def _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z):
+def _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z):
     """z = M^-1 r with one symmetric V(1,1) cycle; the level-l matrix is (A_c[l], A_v[l]) (ELL)."""
     nlev = len(A_c)
     b = r
     for l in range(nlev - 1):
         x = z if l == 0 else xs[l]
         x[:] = 0.0
-        _gs(A_c[l], A_v[l], x, b, True)
+        _gs(A_c[l], A_v[l], A_inv[l], x, b, True)
         _ell_residual(A_c[l], A_v[l], x, b, rs[l])
         _spmv(R_p[l], R_i[l], R_d[l], rs[l], bs[l + 1])
         b = bs[l + 1]
@@ -103,11 +130,11 @@ def _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z
         corr = rs[l]
         for k in range(x.shape[0]):
             x[k] += corr[k]
-        _gs(A_c[l], A_v[l], x, r if l == 0 else bs[l], False)
+        _gs(A_c[l], A_v[l], A_inv[l], x, r if l == 0 else bs[l], False)
 
 
 @njit(cache=True)
-def _amg_pcg(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, x, rtol,
+def _amg_pcg(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, x, rtol,
              maxiter):
     n = b.shape[0]
     bnorm = np.sqrt(_dot(b, b))
@@ -121,7 +148,7 @@ def _amg_pcg(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, 
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm
     z = np.empty(n)
-    _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+    _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
     p = z.copy()
     q = np.empty(n)
     rz = _dot(r, z)
@@ -136,7 +163,7 @@ def _amg_pcg(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, 
         rnorm = np.sqrt(_dot(r, r))
         if rnorm <= rtol * bnorm:
             break
-        _vcycle(A_c, A_v, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+        _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
         rz_new = _dot(r, z)
         beta = rz_new / rz
         rz = rz_new
@@ -189,6 +216,7 @@ class _Hierarchy:
                             np.asarray(a[2], np.float64)) for a in self.A_c]
         self.A_cols = List([e[0] for e in ells])
         self.A_vals = List([e[1] for e in ells])
+        self.A_inv = List([1.0 / e[1][:, 0] for e in ells])  # slot 0: refreshed at each solve
         self.key = key.copy()
         self._setup_order = np.argsort(key, kind="stable")
         self._setup_sorted = key[self._setup_order]
@@ -257,7 +285,12 @@ class _Hierarchy:
         cols, vals = csr_to_ell(indptr, indices, data)
         self.A_cols[0] = cols
         self.A_vals[0] = vals
-        return _amg_pcg(self.A_cols, self.A_vals, self.P_p, self.P_i, self.P_d, self.R_p,
+        inv = self.A_inv[0]
+        if inv.shape[0] != vals.shape[0]:
+            inv = np.empty(vals.shape[0])
+        _inverse_diagonal(vals, inv)
+        self.A_inv[0] = inv
+        return _amg_pcg(self.A_cols, self.A_vals, self.A_inv, self.P_p, self.P_i, self.P_d, self.R_p,
                         self.R_i, self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol,
                         maxiter)
 
