@@ -32,8 +32,8 @@ analysis:
 # Each variant's options are merged over `scheme`; an empty `variants` makes the target a no-op.
 ablation:
   variants:
-    paper_default: {}                                 # package defaults: gradient pmin, source pnd, no clip
-    paper_clip: {clip_negative_pressure: true}       # + negative pressures clipped (MPS-Basic lineage)
+    paper_default: {}                                 # package defaults: gradient pmin, source pnd, clip where a free surface is
+    paper_clip: {clip_negative_pressure: always}     # + negative pressures clipped in the closed channel too
     paper_gradient: {gradient: paper}                 # Eq. 5 as printed, P_j - P_i
     corrected: {gradient: corrected}
     mixed_source: {source: mixed}

@@ -45,7 +45,7 @@ ablation:
   variants:
     paper_default: {}
     paper_clip:
-      clip_negative_pressure: true
+      clip_negative_pressure: always
     paper_gradient:
       gradient: paper
     corrected:

@@ -151,3 +151,22 @@ def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wal
                                         sim.wall_mode, sim.l0)
     for a, b in zip(ref, got):
         assert np.array_equal(a, b)
+
+
+def test_clip_modes():
+    """'free_surface' clips only when the domain has a free surface (the P = 0 reference); the
+    old boolean spellings map to 'always' / 'never'; anything else is refused by name."""
+    from mpsflow.scheme import ConfigError
+
+    surf, none = np.array([0, 1, 0], dtype=np.bool_), np.zeros(3, dtype=np.bool_)
+    assert pressure.clip_now(2, surf) and not pressure.clip_now(2, none)
+    assert pressure.clip_now(1, none) and not pressure.clip_now(0, surf)
+    assert Scheme().clip_negative_pressure == "free_surface"
+    assert Scheme.from_dict({"clip_negative_pressure": True}).clip_negative_pressure == "always"
+    assert Scheme.from_dict({"clip_negative_pressure": "false"}).clip_negative_pressure == "never"
+    with pytest.raises(ConfigError, match="clip_negative_pressure.*always"):
+        Scheme.from_dict({"clip_negative_pressure": "sometimes"})
+    p = np.array([5.0, 5.0, 5.0])
+    pressure.scatter_rows(np.array([-1.0, 2.0]), np.array([0, -1, 1]), p,
+                          pressure.clip_now(2, surf))
+    assert np.array_equal(p, [0.0, 0.0, 2.0])

@@ -41,8 +41,8 @@ def test_no_particle_lost_or_created(case):
 
 @pytest.mark.parametrize("preset,spacing", [
     pytest.param("paper", 1e-3, marks=pytest.mark.xfail(strict=True, reason=(
-        "paper scheme, negative pressures not clipped: the PND source's pressure noise at 1 mm "
-        "reads 4.8 % at t = 0.3 s (1.7 % at 0.2 s); with the clip the pressure of this run is "
+        "paper scheme, closed channel (no free surface, so no clip): the PND source's pressure noise at 1 mm "
+        "reads 4.8 % at t = 0.3 s (1.7 % at 0.2 s); clipped ('always') the pressure of this run is "
         "zero everywhere, so it met 3 % only by not enforcing incompressibility (docs/damping.md "
         "§2)"))),
     ("paper", 5e-4), ("consistent", 1e-3), ("consistent", 5e-4)])

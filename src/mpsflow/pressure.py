@@ -404,6 +404,19 @@ def gather_rows(p, row, nrow):
 
 
 @njit(cache=True)
+def clip_now(mode, surface):
+    """Whether this step clips negative pressures: mode 1 'always', 0 'never', 2 'free_surface'
+    (only if some particle is on the free surface, the P = 0 reference)."""
+    if mode == 1:
+        return True
+    if mode == 2:
+        for i in range(surface.shape[0]):
+            if surface[i]:
+                return True
+    return False
+
+
+@njit(cache=True)
 def scatter_rows(sol, row, p, clip):
     for i in range(p.shape[0]):
         r = row[i]

@@ -82,6 +82,11 @@ class _Options:
                     f"unknown {cls._what} option {key!r}{hint}; allowed: {sorted(names)}"
                 )
         kwargs = {k: _coerce(cls, k, v) for k, v in values.items()}
+        if "clip_negative_pressure" in kwargs:
+            v = kwargs["clip_negative_pressure"]
+            key = v.lower() if isinstance(v, str) else v
+            if isinstance(key, (bool, str)) and key in _CLIP_ALIASES:
+                kwargs["clip_negative_pressure"] = _CLIP_ALIASES[key]
         for k, v in kwargs.items():
             typ = {f.name: f.type for f in fields(cls)}[k]
             typ = typ if isinstance(typ, str) else typ.__name__
@@ -109,6 +114,9 @@ class _Options:
 GRADIENTS = ("pmin", "paper", "corrected")
 VISCOSITIES = ("explicit", "implicit")
 SOURCES = ("pnd", "mixed")
+CLIPS = ("free_surface", "never", "always")
+#: earlier boolean spellings of clip_negative_pressure
+_CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "never"}
 LAPLACIANS = ("original", "khayyer_gotoh", "least_squares")
 WALL_VELOCITIES = ("zero", "mirror")
 PPE_SOLVERS = ("amg", "jacobi")
@@ -140,10 +148,12 @@ class Scheme(_Options):
       compressibility    alpha (1/Pa) on the matrix diagonal, alpha/dt^2 * P; it is the pressure
                          reference of the closed channel (no free surface): without it the PPE of a
                          closed periodic channel is singular
-      clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage; off: the
-                         paper does not clip, and in the closed channel, whose pressure level
-                         floats with the mean PND error, a clip that catches a negative level
-                         erases the hydrostatic field of that step: docs/damping.md §2)
+      clip_negative_pressure   set P < 0 to 0 after the solve (MPS-Basic lineage): 'always',
+                         'never', or 'free_surface' (default): only in a step whose domain has a
+                         free surface, the P = 0 reference that gives "negative" its meaning.
+                         The closed channel's level floats with the mean PND error, and a clip
+                         that catches it below zero erases the hydrostatic field of that step
+                         (docs/damping.md §2a); true / false are read as 'always' / 'never'
       ppe_solver         CG preconditioned by 'amg' (Ruge-Stueben multigrid, reused across steps)
                          or 'jacobi'
       ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
@@ -181,7 +191,7 @@ class Scheme(_Options):
     mixed_pnd_weight: float = 0.01
     mixed_pnd_time: float = 0.0
     compressibility: float = 1e-8
-    clip_negative_pressure: bool = False
+    clip_negative_pressure: str = "free_surface"
     ppe_solver: str = "amg"
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
@@ -207,6 +217,7 @@ class Scheme(_Options):
             raise ConfigError("laplacian='least_squares' needs viscosity='explicit': its "
                               "operator is not symmetric, and the implicit solve is a CG")
         _choices("source", self.source, SOURCES)
+        _choices("clip_negative_pressure", self.clip_negative_pressure, CLIPS)
         _in_range("relaxation", self.relaxation, 0.0, 1.0, hi_open=False)
         _in_range("mixed_pnd_weight", self.mixed_pnd_weight, 0.0, 1.0, lo_open=False, hi_open=False)
         _positive("mixed_pnd_time", self.mixed_pnd_time, allow_zero=True)

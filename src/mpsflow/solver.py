@@ -90,6 +90,7 @@ class Simulation:
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
         self.fx, self.fy = params.force
         self.lap_mode = _LAP[s.laplacian]
+        self.clip_mode = {"never": 0, "always": 1, "free_surface": 2}[s.clip_negative_pressure]
         self.lap_coef = self.lc.hl_coef if s.laplacian == "khayyer_gotoh" else self.lc.laplacian_coef
         self.grad_mode = _GRAD[s.gradient]
         self.wall_mode = _WALLV[s.wall_velocity]
@@ -214,7 +215,7 @@ class Simulation:
         if self._use_jacobi:
             it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
                 self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
-                *common, s.ppe_rtol, s.ppe_maxiter, s.clip_negative_pressure, self.grad_mode,
+                *common, s.ppe_rtol, s.ppe_maxiter, self.clip_mode, self.grad_mode,
                 b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
@@ -229,7 +230,7 @@ class Simulation:
                                       s.ppe_maxiter)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             t2 = _time.perf_counter()
-            bad, code = stepper.correct(sol, row, self.p, s.clip_negative_pressure, ps, pe, pj,
+            bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj,
                                         dx, dy, f, self.kind, self.d_over_n0, self.grad_mode,
                                         b["gx"], b["gy"], self.x, self.y, self.u, self.v, dt,
                                         self.params.rho, self.Lx, self.layout.y_low,
@@ -299,7 +300,7 @@ class Simulation:
                                       s.ppe_maxiter)
         self._after_ppe(dt, it, res, nrow, vres, viters)
         t4 = _time.perf_counter()
-        bad, code = stepper.correct(sol, row, self.p, s.clip_negative_pressure, ps, pe, pj, dx,
+        bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj, dx,
                                     dy, f, kind, self.d_over_n0, self.grad_mode, b["gx"],
                                     b["gy"], x, y, u, v, dt, prm.rho, self.Lx,
                                     self.layout.y_low, self.layout.y_high, self.l0 / dt)

@@ -124,10 +124,11 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
 
 
 @njit(cache=True)
-def correct(sol, row, p, clip, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode, gx, gy, x, y,
-            u, v, dt, rho, Lx, y_low, y_high, vmax):
-    """Pressure to particles: gradient, corrector, wrap; returns the health check."""
-    pressure.scatter_rows(sol, row, p, clip)
+def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode,
+            gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax):
+    """Pressure to particles (clipped per ``pressure.clip_now``): gradient, corrector, wrap;
+    returns the health check."""
+    pressure.scatter_rows(sol, row, p, pressure.clip_now(clip_mode, surface))
     operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
     _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
     boundaries.wrap_periodic(x, Lx)
@@ -138,7 +139,7 @@ def correct(sol, row, p, clip, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode
 def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                 wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
                 count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
-                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, rtol, maxiter, clip, grad_mode,
+                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, rtol, maxiter, clip_mode, grad_mode,
                 gx, gy, y_low, y_high, vmax):
     """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
@@ -151,6 +152,6 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
     it, res = pressure.pcg(indptr, indices, data, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, 0
-    bad, code = correct(sol, row, p, clip, ps, pe, pj, dx, dy, f, kind, 2.0 / n0, grad_mode, gx,
-                        gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
+    bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, 2.0 / n0,
+                        grad_mode, gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
     return it, res, nrow, vres, viters, bad, code
