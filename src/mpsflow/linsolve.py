@@ -44,7 +44,7 @@ def _ell_residual(cols, vals, x, b, out):
 
 @njit(cache=True, fastmath=True, inline="always")
 def _gs_row(cols, vals, inv, x, b, i):
-    n, width = cols.shape
+    width = cols.shape[1]
     s = 0.0
     for k in range(1, width):
         s += vals[i, k] * x[cols[i, k]]

@@ -82,13 +82,21 @@ def _wall_value(ui, yi, yj, plane, normal, mode, l0):
     """
     if mode == WALLV_ZERO:
         return 0.0
+    hj, hi = wall_image_heights(yi, yj, plane, normal, l0)
+    return -ui * hj / hi
+
+
+@njit(cache=True, inline="always")
+def wall_image_heights(yi, yj, plane, normal, l0):
+    """(h_j, h_i) of the mirrored wall velocity: the distances of wall/dummy particle j and
+    fluid particle i to the wall plane, h_j >= 0 and h_i >= l0/2."""
     hj = (plane - yj) * normal
     hi = (yi - plane) * normal
     if hi < 0.5 * l0:
         hi = 0.5 * l0
     if hj < 0.0:
         hj = 0.0
-    return -ui * hj / hi
+    return hj, hi
 
 
 @njit(cache=True)

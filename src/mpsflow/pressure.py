@@ -24,6 +24,7 @@ from numba import njit, prange
 
 from .kernels import DUMMY, FLUID
 from .neighbours import periodic_dx
+from .operators import WALLV_ZERO, wall_image_heights
 
 
 @njit(cache=True)
@@ -89,15 +90,10 @@ def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
 @njit(cache=True, inline="always")
 def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
     """A wall/dummy neighbour's part of diag: 0 for 'zero' (u_j = 0), else the mirrored image
-    u_j = -(h_j/h_i) u_i folded in (h the distances to the wall plane, h_i >= l0/2)."""
-    if wall_mode != 1:
+    u_j = -(h_j/h_i) u_i (``operators._wall_value``) folded in."""
+    if wall_mode == WALLV_ZERO:
         return 0.0
-    hj = (plane - yj) * normal
-    hi = (yi - plane) * normal
-    if hi < 0.5 * l0:
-        hi = 0.5 * l0
-    if hj < 0.0:
-        hj = 0.0
+    hj, hi = wall_image_heights(yi, yj, plane, normal, l0)
     return wk * hj / hi
 
 
