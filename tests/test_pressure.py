@@ -92,6 +92,26 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
     assert s.setups == 3 and res5 <= 1e-8 and abs(it5 - it1) <= 1
 
 
+def test_amg_rebuilds_an_aged_hierarchy():
+    """A hierarchy that needs rebuild_after iterations more than its first solve did is set up
+    anew at the next solve; one that keeps its count is reused."""
+    sim, row, nrow, ip, ind, dat, rhs = _system("poiseuille", spacing=2.5e-4)
+    key = sim.ids[pressure.row_owner(row, nrow)]
+    s = AMGSolver(rebuild_after=2)
+    it1, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    it1b, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
+    assert it1b == it1 and s.setups == 1 and not s.hierarchies[0].stale
+    # the same particles, a matrix the old coarse levels no longer fit: D A D, D log-normal
+    d = np.exp(np.random.default_rng(3).normal(0.0, 0.7, nrow))
+    rows = np.repeat(np.arange(nrow), np.diff(ip))
+    dat2 = dat * d[rows] * d[ind]
+    it2, res2 = s.solve(key, ip, ind, dat2, rhs, np.zeros(nrow), 1e-8, 500)
+    assert res2 <= 1e-8 and it2 >= it1 + 2, "the test matrix did not age the hierarchy"
+    assert s.setups == 1 and s.hierarchies[0].stale
+    it3, res3 = s.solve(key, ip, ind, dat2, rhs, np.zeros(nrow), 1e-8, 500)
+    assert s.setups == 2 and res3 <= 1e-8 and it3 < it2
+
+
 def test_implicit_viscous_matrix_is_spd():
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1), Scheme())
     fidx, ip, ind, a, d = sim.viscous_operator()

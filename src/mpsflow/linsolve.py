@@ -8,8 +8,15 @@ the same particles, so the hierarchy is kept and reused as a preconditioner: the
 always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
 permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
 flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
-of the unknowns changed since the setup, or when the iteration count has grown to twice what
-it was after the setup.  The V-cycle is symmetric (forward Gauss-Seidel
+of the unknowns changed since the setup, or when a solve takes ``rebuild_after`` CG
+iterations more than the first solve after the setup did.  The particles shear past each
+other, so the C/F splitting and the prolongators age, not only the coarse operators (measured
+on the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps later;
+recomputing the Galerkin products R A P from the current matrix with the old P brought that
+back to fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup
+costs some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000
+steps and averages 7.5 iterations, against 9.5 with the older rule (rebuild at twice the
+count).  The V-cycle is symmetric (forward Gauss-Seidel
 before, backward after, R = P^T) so the preconditioned operator stays SPD for CG.
 """
 from __future__ import annotations
@@ -304,8 +311,9 @@ class AMGSolver:
     """
 
     def __init__(self, method: str = "rs", max_coarse: int = 100, cache: int = 8,
-                 adopt_fraction: float = 0.05):
+                 adopt_fraction: float = 0.05, rebuild_after: int = 2):
         self.adopt_fraction = adopt_fraction
+        self.rebuild_after = rebuild_after
         self.method = method
         self.max_coarse = max_coarse
         self.cache = cache
@@ -347,5 +355,6 @@ class AMGSolver:
             it += it2
         if h.base_iters is None:
             h.base_iters = max(it, 1)
-        h.stale = it > max(2 * h.base_iters, h.base_iters + 6)
+        if not h.changed:  # its own particles: an aged hierarchy (a near set costs more anyway)
+            h.stale = it >= h.base_iters + self.rebuild_after
         return it, res
