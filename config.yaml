@@ -58,9 +58,10 @@ ablation:
 
 # Seeded-perturbation ensembles (issue 6 item 3): `snakemake -j2 ensemble` -> results/ensemble.nc,
 # results/tables/ensemble.csv, results/figures/ensemble_*.png.  Timing: the main study's `timing`
-# unless overridden here.  Add 0.0002 to `spacings` for the finest grid (expensive), or the
-# consistent scheme to `variants`: consistent: {gradient: corrected, source: mixed, wall_velocity: mirror,
-# laplacian: least_squares, mixed_pnd_time: 0.01}
+# unless overridden here.  Every spacing of the study: the 20 runs at 0.2 mm are about 3/4 of the
+# cost (about 30 min of both cores here; config/ablation_reduced.yaml keeps 1 and 0.8 mm).  Add the
+# consistent scheme to `variants` to compare: consistent: {gradient: corrected, source: mixed,
+# wall_velocity: mirror, laplacian: least_squares, mixed_pnd_time: 0.01}
 ensemble:
   variants:
     paper_default: {}
@@ -68,5 +69,5 @@ ensemble:
   perturbation: 0.01       # fraction of l0
   cases: [poiseuille, falling_film]
   angles: [2, 5]
-  spacings: [0.001, 0.0008, 0.0005]
+  spacings: [0.001, 0.0008, 0.0005, 0.0002]
   timing: {}

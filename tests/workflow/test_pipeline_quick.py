@@ -94,6 +94,20 @@ def test_nothing_to_do_then_only_new_spacing_reruns(quick_results, tmp_path):
     )
 
 
+def test_other_sections_do_not_rerun_the_study(quick_results, tmp_path):
+    """The collectors record (and Snakemake compares) only the config sections they depend
+    on: editing the ablation or ensemble section, or threads, leaves the main study as it is."""
+    cfg = yaml.safe_load(QUICK.read_text())
+    cfg.setdefault("ensemble", {})["seeds"] = [7, 8]
+    cfg.setdefault("ablation", {})["angles"] = [5]
+    cfg["threads"] = 2
+    changed = tmp_path / "other_sections.yaml"
+    changed.write_text(yaml.safe_dump(cfg))
+    res = snakemake(quick_results, "-n", configfile=changed)
+    assert res.returncode == 0, res.stderr
+    assert "Nothing to be done" in res.stdout + res.stderr, job_counts(res.stdout + res.stderr)
+
+
 def test_force_one_run(quick_results):
     res = snakemake(quick_results, "-n", "-f", "results/runs/poiseuille/angle5/dx0.001.nc")
     assert res.returncode == 0, res.stderr

@@ -13,7 +13,7 @@ rule collect:
     benchmark:
         "benchmarks/out/collect/summary.tsv"
     params:
-        config=lambda w: json.dumps(config, sort_keys=True),
+        config=lambda w: config_sections(*STUDY_SECTIONS),
     script:
         "../scripts/collect.py"
 

@@ -24,6 +24,16 @@ wildcard_constraints:
     ngs=r"[0-9]+(\.[0-9]+)?",
 
 
+def config_sections(*sections):
+    """JSON of the named top-level config sections: the provenance a collector records and
+    the params Snakemake compares, so a change elsewhere in the config (another study's
+    section, ``threads``) does not rerun it."""
+    return json.dumps({k: config[k] for k in sections if k in config}, sort_keys=True)
+
+
+STUDY_SECTIONS = ("cases", "angles", "spacings", "physics", "timing", "scheme", "analysis")
+
+
 def fmt(x):
     """How numbers appear in paths: 2, 7.5, 0.0002 (``f"{x:g}"``)."""
     return f"{float(x):g}"

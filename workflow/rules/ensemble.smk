@@ -71,7 +71,7 @@ rule collect_ensemble:
     benchmark:
         "benchmarks/out/ensemble/collect.tsv"
     params:
-        config=lambda w: json.dumps(config, sort_keys=True),
+        config=lambda w: config_sections("ensemble", "physics", "timing", "scheme", "analysis"),
         dims=["variant", "case", "angle", "spacing", "seed"],
         perturbation=lambda w: float(config["ensemble"]["perturbation"]),
     script:

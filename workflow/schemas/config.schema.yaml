@@ -204,7 +204,7 @@ properties:
         type: array
         items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
         uniqueItems: true
-        default: [0.001, 0.0008, 0.0005]
+        default: [0.001, 0.0008, 0.0005, 0.0002]
       timing:
         description: per-case override of the top-level timing block for the ensemble runs
         $ref: "#/$defs/timing_override"
