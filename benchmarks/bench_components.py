@@ -1,0 +1,104 @@
+"""Time per particle of each compiled component of one MPS step (issue 4), on a frozen state.
+
+Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup`` steps, then
+times each component of the next step on copies of that state, best of ``--repeats`` blocks:
+the viscous stage (operator build + explicit sub-steps), the provisional pair pass, PND, PPE
+assembly, the AMG-preconditioned CG solve, the correction and its gradient, and the whole step.
+
+    python benchmarks/bench_components.py
+    python benchmarks/bench_components.py --set gradient=corrected --warmup 300
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--warmup", type=int, default=1000)
+    ap.add_argument("--calls", type=int, default=100, help="calls per timed block")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="scheme option (as for mpsflow simulate)")
+    a = ap.parse_args()
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    import numpy as np
+
+    from mpsflow import operators, pressure, stepper
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=0.0002, periodic_length=0.012,
+                    t_end=1.0, output_interval=0.01)
+    s = Simulation(prm, Scheme.from_dict(dict(kv.split("=", 1) for kv in a.set)))
+    dt, _, nsub = s.choose_dt(0.01)
+    for _ in range(a.warmup):
+        s.step(dt, nsub)
+    n = s.x.size
+    saved = {k: getattr(s, k).copy() for k in ("x", "y", "u", "v", "p", "surface")}
+
+    def reset():
+        for k, v in saved.items():
+            np.copyto(getattr(s, k), v)
+
+    def timed(name, fn, restore=False):
+        if restore:
+            reset()
+        fn()
+        best = float("inf")
+        for _ in range(a.repeats):
+            total = 0.0
+            for _ in range(a.calls):
+                if restore:
+                    reset()
+                t0 = time.perf_counter()
+                fn()
+                total += time.perf_counter() - t0
+            best = min(best, total / a.calls)
+        print(f"{name:34s} {best / n * 1e9:8.1f} ns per particle", flush=True)
+
+    common = s._common_args(dt, nsub)
+    out = {}
+
+    def predict():
+        out["p"] = stepper.predict(s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, *common)
+
+    print(f"paper case, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
+    timed("predict (viscous .. PPE assembly)", predict, restore=True)
+    timed("  viscous stage", lambda: stepper.viscous_stage(
+        s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
+        s.lap_mode, s.wall_mode, s.l0, prm.nu, dt, nsub, s.fx, s.fy,
+        s.scheme.viscosity == "implicit", s.surface), restore=True)
+    timed("    viscous operator build", lambda: s.viscous_operator())
+    reset()
+    predict()
+    ps, pe, pj, dx, dy, f, row, nrow, ip, ind, dat, rhs, _, _ = out["p"]
+    timed("  provisional pair pass", lambda: operators.active_pairs(
+        s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx))
+    timed("  PPE assembly", lambda: pressure.assemble_ppe(
+        ps, pe, pj, f, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
+    sol0 = pressure.gather_rows(s.p, row, nrow)
+    key = s.ids[pressure.row_owner(row, nrow)]
+
+    def solve():
+        x = sol0.copy()
+        out["it"] = s._amg.solve(key, ip, ind, dat, rhs, x, s.scheme.ppe_rtol,
+                                 s.scheme.ppe_maxiter)
+        out["x"] = x
+
+    timed("PPE solve (CG + AMG)", solve)
+    print(f"  iterations {out['it'][0]}, relative residual {out['it'][1]:.2e}")
+    b = s._buf
+    timed("correction", lambda: stepper.correct(
+        out["x"], row, s.p, s.clip_mode, s.surface, ps, pe, pj, dx, dy, f, s.kind,
+        s.d_over_n0, s.grad_mode, b["gx"], b["gy"], s.x, s.y, s.u, s.v, dt, prm.rho, s.Lx,
+        s.layout.y_low, s.layout.y_high, s.l0 / dt), restore=True)
+    timed("  gradient", lambda: operators.gradient(
+        ps, pe, pj, dx, dy, f, s.p, s.kind, s.d_over_n0, s.grad_mode, b["gx"], b["gy"]))
+    timed("whole step", lambda: s.step(dt, nsub), restore=True)
+
+
+if __name__ == "__main__":
+    main()
