@@ -7,6 +7,7 @@ machine's load.
 
     python benchmarks/bench_amg_rebuild.py                          # 0.2 mm channel, 5 deg, 1 s
     python benchmarks/bench_amg_rebuild.py --case falling_film --t-end 0.5 --rebuild-after 7 2
+    PYTHONPATH=<checkout of 5e0e7c4>/src python benchmarks/bench_amg_rebuild.py --rebuild-after 2
 """
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ def main():
     ap.add_argument("--spacing", type=float, default=0.0002)
     ap.add_argument("--t-end", type=float, default=1.0)
     ap.add_argument("--rebuild-after", type=int, nargs="+", default=[7, 2],
-                    help="values to compare (7 is about the rule before session 4: twice the count)")
+                    help="values to compare; for the rule before 9dda10e (rebuild at about twice the first "
+                         "count) run this script with PYTHONPATH pointing at an older checkout, "
+                         "which ignores the attribute")
     ap.add_argument("--block", type=int, default=1000, help="steps per block of the history")
     a = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
