@@ -263,11 +263,11 @@ DET_PARAMS = dict(case="poiseuille", angle=5.0, spacing=5e-4, t_end=0.02, output
                   perturbation=0.1, seed=3)  # perturbed: a non-trivial PPE, on the AMG path
 DET_ARGV = ["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.0005",
             "--t-end", "0.02", "--output-interval", "0.01", "--set", "perturbation=0.1",
-            "--set", "seed=3", "--quiet"]
+            "--set", "seed=3", "--set", "ppe_solver=amg", "--quiet"]
 
 
 def _run_inprocess():
-    sim = Simulation(RunParams(**DET_PARAMS), Scheme())
+    sim = Simulation(RunParams(**DET_PARAMS), Scheme(ppe_solver="amg"))  # 'auto': Jacobi here
     return sim.run().to_dataset(sim)
 
 

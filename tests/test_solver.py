@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mpsflow.analytic import poiseuille
-from mpsflow.kernels import FLUID
+from mpsflow.kernels import DUMMY, FLUID
 from mpsflow.scheme import RunParams, Scheme, scheme_preset
 from mpsflow.solver import Simulation
 
@@ -105,3 +105,18 @@ def test_mixed_pnd_time_keeps_the_pnd_term_weight_per_time():
     assert sim.mixed_pnd_weight(1e-4) == pytest.approx(0.01, rel=1e-12)
     assert sim.mixed_pnd_weight(5e-5) == pytest.approx(0.005, rel=1e-12)
     assert Simulation(prm, Scheme(source="mixed")).mixed_pnd_weight(5e-5) == 0.01
+
+
+@pytest.mark.parametrize("spacing,jacobi", [(1e-3, True), (5e-4, True), (4e-4, False),
+                                            (2e-4, False)])
+def test_auto_ppe_solver_takes_jacobi_on_small_systems(spacing, jacobi):
+    """ppe_solver='auto' (default): the fused Jacobi-CG step below AUTO_JACOBI_ROWS unknowns,
+    AMG above; 'amg' and 'jacobi' force their path."""
+    from mpsflow.solver import AUTO_JACOBI_ROWS
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=spacing)
+    sim = Simulation(prm, Scheme())
+    rows = int((sim.kind != DUMMY).sum())
+    assert (rows < AUTO_JACOBI_ROWS) == jacobi and sim._use_jacobi == jacobi
+    assert Simulation(prm, Scheme(ppe_solver="jacobi"))._use_jacobi
+    assert not Simulation(prm, Scheme(ppe_solver="amg"))._use_jacobi or rows < 200

@@ -119,7 +119,7 @@ CLIPS = ("free_surface", "never", "always")
 _CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "never"}
 LAPLACIANS = ("original", "khayyer_gotoh", "least_squares")
 WALL_VELOCITIES = ("zero", "mirror")
-PPE_SOLVERS = ("amg", "jacobi")
+PPE_SOLVERS = ("auto", "amg", "jacobi")
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,8 @@ class Scheme(_Options):
                          that catches it below zero erases the hydrostatic field of that step
                          (docs/damping.md §2a); true / false are read as 'always' / 'never'
       ppe_solver         CG preconditioned by 'amg' (Ruge-Stueben multigrid, reused across steps)
-                         or 'jacobi'
+                         or 'jacobi' (the whole step then one compiled call); 'auto' (default):
+                         jacobi below solver.AUTO_JACOBI_ROWS unknowns, amg above
       ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
     Free surface (§2.2.2, mixed criterion: both must hold)
       surface_beta_pnd   pnd < beta * n0 (paper 0.97)
@@ -192,7 +193,7 @@ class Scheme(_Options):
     mixed_pnd_time: float = 0.0
     compressibility: float = 1e-8
     clip_negative_pressure: str = "free_surface"
-    ppe_solver: str = "amg"
+    ppe_solver: str = "auto"
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
     surface_beta_pnd: float = 0.97

@@ -44,6 +44,12 @@ _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
          "corrected": operators.GRAD_CORRECTED}
 _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 
+# ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
+# Python per step) beats AMG-CG: 1 s of the 5 deg channel, best of two runs on a loaded machine,
+# 0.8 mm (240 unknowns) 5.9 vs 7.3 s, 0.5 mm (600) 9.1 vs 14.7 s; above it AMG wins, 0.4 mm
+# (930) 19.8 vs 25.8 s, 0.3 mm (1640) 33.7 vs 50.5 s.
+AUTO_JACOBI_ROWS = 800
+
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
           "output", "step_fused")
 
@@ -108,8 +114,9 @@ class Simulation:
         self._xref = None
         self._amg = AMGSolver()
         n_rows_max = int((self.kind != DUMMY).sum())
-        self._use_jacobi = (self.scheme.ppe_solver == "jacobi"
-                            or n_rows_max < 2 * self._amg.max_coarse)
+        solver = self.scheme.ppe_solver
+        self._use_jacobi = (solver == "jacobi" or n_rows_max < 2 * self._amg.max_coarse
+                            or (solver == "auto" and n_rows_max < AUTO_JACOBI_ROWS))
         self._rebuild()
         self._snap = {k: np.empty_like(getattr(self, k))  # step(): the state before a step
                       for k in ("x", "y", "u", "v", "p", "surface")}
