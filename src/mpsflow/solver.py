@@ -45,9 +45,12 @@ _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
 _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 
 # ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
-# Python per step) beats AMG-CG: 1 s of the 5 deg channel, best of two runs on a loaded machine,
-# 0.8 mm (240 unknowns) 5.9 vs 7.3 s, 0.5 mm (600) 9.1 vs 14.7 s; above it AMG wins, 0.4 mm
-# (930) 19.8 vs 25.8 s, 0.3 mm (1640) 33.7 vs 50.5 s.
+# Python per step) is used instead of AMG-CG.  Measured in the study's cold sweep (5845786, Jacobi,
+# against d70845a, AMG; wall time of each 5 s channel / 1.5 s film run at 2 and 10 deg):
+# 0.8 mm (240 unknowns) channel 10.8-11.1 vs 13.9-15.7 s, film 2.9-3.2 vs 6.5-7.5 s; 0.5 mm (600)
+# channel 35.0-37.4 vs 30.8-36.6 s (a little slower), film 8.6-9.4 vs 11.1-13.3 s.  Above it AMG
+# wins clearly (1 s of the 5 deg channel on a loaded machine: 0.4 mm, 930 unknowns, 19.8 s AMG vs
+# 25.8 s Jacobi; 0.3 mm, 1640, 33.7 vs 50.5 s).
 AUTO_JACOBI_ROWS = 800
 
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
