@@ -72,7 +72,7 @@ rule collect_ablation:
     benchmark:
         "benchmarks/out/ablation/collect.tsv"
     params:
-        config=lambda w: config_sections("ablation", "physics", "timing", "scheme", "analysis"),
+        config=lambda w: config_sections("ablation", *RUN_SECTIONS),
         dims=["variant", "normal_gravity_scale", "case", "angle", "spacing"],
     script:
         "../scripts/collect.py"
@@ -180,7 +180,7 @@ rule collect_ablation_dt:
     benchmark:
         "benchmarks/out/ablation_dt/collect.tsv"
     params:
-        config=lambda w: config_sections("ablation", "physics", "timing", "scheme", "analysis"),
+        config=lambda w: config_sections("ablation", *RUN_SECTIONS),
         dims=["variant", "scheme_dt_max", "case", "angle", "spacing"],
     script:
         "../scripts/collect.py"

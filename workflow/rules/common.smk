@@ -31,7 +31,10 @@ def config_sections(*sections):
     return json.dumps({k: config[k] for k in sections if k in config}, sort_keys=True)
 
 
-STUDY_SECTIONS = ("cases", "angles", "spacings", "physics", "timing", "scheme", "analysis")
+# what every run and its analysis read; the main study adds its own grid of cases, the ablation
+# and ensemble collectors their section
+RUN_SECTIONS = ("physics", "timing", "scheme", "analysis")
+STUDY_SECTIONS = ("cases", "angles", "spacings") + RUN_SECTIONS
 
 
 def fmt(x):

@@ -71,7 +71,7 @@ rule collect_ensemble:
     benchmark:
         "benchmarks/out/ensemble/collect.tsv"
     params:
-        config=lambda w: config_sections("ensemble", "physics", "timing", "scheme", "analysis"),
+        config=lambda w: config_sections("ensemble", *RUN_SECTIONS),
         dims=["variant", "case", "angle", "spacing", "seed"],
         perturbation=lambda w: float(config["ensemble"]["perturbation"]),
     script:
