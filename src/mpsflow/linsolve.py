@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 from scipy.sparse import diags as sp_diags
 
 from .pressure import _dot, _spmv, csr_to_ell
@@ -83,12 +82,6 @@ def _gs(cols, vals, inv, x, b, forward):
 
 
 @njit(cache=True)
-def _inverse_diagonal(vals, out):
-    for i in range(vals.shape[0]):
-        out[i] = 1.0 / vals[i, 0]
-
-
-@njit(cache=True)
 def _diag_to_front(indptr, indices, data):
     for i in range(indptr.shape[0] - 1):
         for k in range(indptr[i], indptr[i + 1]):
@@ -111,51 +104,83 @@ def diag_first(A):
 
 
 @njit(cache=True)
-def _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z):
-    """z = M^-1 r with one symmetric V(1,1) cycle; the level-l matrix is (A_c[l], A_v[l]) (ELL)."""
-    nlev = len(A_c)
-    b = r
-    for l in range(nlev - 1):
-        x = z if l == 0 else xs[l]
+def _vcycle(fine, lv, coarse_inv, r, z):
+    """z = M^-1 r with one symmetric V(1,1) cycle.
+
+    ``fine`` = (cols, vals, inv, P_p, P_i, P_d, R_p, R_i, R_d, res): the finest level's ELL
+    matrix and inverse diagonal, its prolongator / restriction (CSR) and residual buffer.
+    ``lv`` = the coarse levels packed in flat arrays (``_pack_levels``), so the whole cycle takes
+    plain arrays (no typed lists: those compile at run time and cost a Python call per use)."""
+    (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0) = fine
+    (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs,
+     Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno) = lv
+    nc = voff.shape[0] - 1  # coarse levels
+    # level 0 (fine): pre-smooth from zero, residual, restrict
+    z[:] = 0.0
+    if nc == 0:
+        for a in range(r.shape[0]):
+            s = 0.0
+            for c in range(r.shape[0]):
+                s += coarse_inv[a, c] * r[c]
+            z[a] = s
+        return
+    _gs(cols0, vals0, inv0, z, r, True)
+    _ell_residual(cols0, vals0, z, r, res0)
+    _spmv(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
+    for l in range(nc - 1):  # coarse levels above the coarsest
+        n = voff[l + 1] - voff[l]
+        w = ewidth[l]
+        cols = ecols[eoff[l]:eoff[l + 1]].reshape((n, w))
+        vals = evals[eoff[l]:eoff[l + 1]].reshape((n, w))
+        x = xs[voff[l]:voff[l + 1]]
+        b = bs[voff[l]:voff[l + 1]]
+        rr = rs[voff[l]:voff[l + 1]]
         x[:] = 0.0
-        _gs(A_c[l], A_v[l], A_inv[l], x, b, True)
-        _ell_residual(A_c[l], A_v[l], x, b, rs[l])
-        _spmv(R_p[l], R_i[l], R_d[l], rs[l], bs[l + 1])
-        b = bs[l + 1]
-    xl = xs[nlev - 1]
-    nc = b.shape[0]
-    for a in range(nc):
+        _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, b, True)
+        _ell_residual(cols, vals, x, b, rr)
+        _spmv(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
+              bs[voff[l + 1]:voff[l + 2]])
+    b = bs[voff[nc - 1]:voff[nc]]
+    xl = xs[voff[nc - 1]:voff[nc]]
+    m = b.shape[0]
+    for a in range(m):
         s = 0.0
-        for c in range(nc):
+        for c in range(m):
             s += coarse_inv[a, c] * b[c]
         xl[a] = s
-    if nlev == 1:
-        z[:] = xl
-    for l in range(nlev - 2, -1, -1):
-        x = z if l == 0 else xs[l]
-        _spmv(P_p[l], P_i[l], P_d[l], xs[l + 1], rs[l])
-        corr = rs[l]
-        for k in range(x.shape[0]):
-            x[k] += corr[k]
-        _gs(A_c[l], A_v[l], A_inv[l], x, r if l == 0 else bs[l], False)
+    for l in range(nc - 2, -1, -1):  # back up: prolongate, correct, post-smooth
+        n = voff[l + 1] - voff[l]
+        w = ewidth[l]
+        cols = ecols[eoff[l]:eoff[l + 1]].reshape((n, w))
+        vals = evals[eoff[l]:eoff[l + 1]].reshape((n, w))
+        x = xs[voff[l]:voff[l + 1]]
+        rr = rs[voff[l]:voff[l + 1]]
+        _spmv(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
+              xs[voff[l + 1]:voff[l + 2]], rr)
+        for k in range(n):
+            x[k] += rr[k]
+        _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, bs[voff[l]:voff[l + 1]], False)
+    _spmv(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
+    for k in range(z.shape[0]):
+        z[k] += res0[k]
+    _gs(cols0, vals0, inv0, z, r, False)
 
 
 @njit(cache=True)
-def _amg_pcg(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, b, x, rtol,
-             maxiter):
+def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     n = b.shape[0]
     bnorm = np.sqrt(_dot(b, b))
     if bnorm == 0.0:
         x[:] = 0.0
         return 0, 0.0
-    cols, vals = A_c[0], A_v[0]
+    cols, vals = fine[0], fine[1]
     r = np.empty(n)
     _ell_residual(cols, vals, x, b, r)
     rnorm = np.sqrt(_dot(r, r))
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm
     z = np.empty(n)
-    _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+    _vcycle(fine, lv, coarse_inv, r, z)
     p = z.copy()
     q = np.empty(n)
     rz = _dot(r, z)
@@ -170,7 +195,7 @@ def _amg_pcg(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, 
         rnorm = np.sqrt(_dot(r, r))
         if rnorm <= rtol * bnorm:
             break
-        _vcycle(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, rs, r, z)
+        _vcycle(fine, lv, coarse_inv, r, z)
         rz_new = _dot(r, z)
         beta = rz_new / rz
         rz = rz_new
@@ -179,11 +204,42 @@ def _amg_pcg(A_c, A_v, A_inv, P_p, P_i, P_d, R_p, R_i, R_d, coarse_inv, xs, bs, 
     return it, rnorm / bnorm
 
 
-def _typed(arrays, dtype):
-    out = List()
-    for a in arrays:
-        out.append(np.ascontiguousarray(a, dtype=dtype))
-    return out
+def _concat(arrays, dtype):
+    """One flat array of ``arrays`` and the offsets of each (len(arrays) + 1)."""
+    arrays = [np.ascontiguousarray(a, dtype=dtype).ravel() for a in arrays]
+    off = np.zeros(len(arrays) + 1, dtype=np.int64)
+    off[1:] = np.cumsum([a.size for a in arrays])
+    flat = np.concatenate(arrays) if arrays else np.zeros(0, dtype=dtype)
+    return flat, off
+
+
+def _csr_arrays(M):
+    M = M.tocsr()
+    return (np.ascontiguousarray(M.indptr, dtype=np.int64),
+            np.ascontiguousarray(M.indices, dtype=np.int32),
+            np.ascontiguousarray(M.data, dtype=np.float64))
+
+
+def _pack_levels(coarse_A, Ps):
+    """The coarse levels 1..L-1 (ELL matrices from diagonal-first CSR ``coarse_A``) and the
+    prolongators / restrictions between levels 1..L-1 (``Ps`` = P_1 .. P_{L-2}) as the flat
+    tuple ``_vcycle`` takes."""
+    ells = [csr_to_ell(*a) for a in coarse_A]
+    ecols, eoff = _concat([e[0] for e in ells], np.int32)
+    evals, _ = _concat([e[1] for e in ells], np.float64)
+    ewidth = np.array([e[0].shape[1] for e in ells], dtype=np.int64)
+    einv, voff = _concat([1.0 / e[1][:, 0] for e in ells], np.float64)
+    csr_P = [_csr_arrays(P) for P in Ps]
+    csr_R = [_csr_arrays(P.T) for P in Ps]
+    Pp, ppo = _concat([c[0] for c in csr_P], np.int64)
+    Pi, pno = _concat([c[1] for c in csr_P], np.int32)
+    Pd, _ = _concat([c[2] for c in csr_P], np.float64)
+    Rp, rpo = _concat([c[0] for c in csr_R], np.int64)
+    Ri, rno = _concat([c[1] for c in csr_R], np.int32)
+    Rd, _ = _concat([c[2] for c in csr_R], np.float64)
+    size = int(voff[-1])
+    return (ecols, evals, einv, eoff, ewidth, voff, np.zeros(size), np.zeros(size),
+            np.zeros(size), Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno)
 
 
 class _Hierarchy:
@@ -203,48 +259,28 @@ class _Hierarchy:
                 A, max_coarse=max_coarse, keep=False,
                 smooth=("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}))
         lv = ml.levels
-        self.A_c = [diag_first(lv[i].A) for i in range(1, len(lv))]
         Ps = [lv[i].P.tocsr() for i in range(len(lv) - 1)]
-        coarse = lv[-1].A.toarray()
-        self.coarse_inv = np.linalg.pinv(coarse)
-        self.P_p, self.P_i, self.P_d = List(), List(), List()
-        self.R_p, self.R_i, self.R_d = List(), List(), List()
-        for P in Ps:
-            self._append(P)
-        sizes = [n] + [a[0].size - 1 for a in self.A_c]
-        self.xs = _typed([np.zeros(m) for m in sizes], np.float64)
-        self.bs = _typed([np.zeros(m) for m in sizes], np.float64)
-        self.rs = _typed([np.zeros(m) for m in sizes], np.float64)
-        self.levels = len(sizes)
-        # operator lists (ELL): slot 0 takes the current matrix at each solve, the rest are fixed
-        ells = [csr_to_ell(np.asarray(indptr, np.int64), np.asarray(indices, np.int32),
-                           np.asarray(data, np.float64))]
-        ells += [csr_to_ell(np.asarray(a[0], np.int64), np.asarray(a[1], np.int32),
-                            np.asarray(a[2], np.float64)) for a in self.A_c]
-        self.A_cols = List([e[0] for e in ells])
-        self.A_vals = List([e[1] for e in ells])
-        self.A_inv = List([1.0 / e[1][:, 0] for e in ells])  # slot 0: refreshed at each solve
+        self.coarse_inv = np.linalg.pinv(lv[-1].A.toarray()) if len(lv) > 1 else \
+            np.linalg.pinv(A.toarray())
+        self.levels = len(lv)
+        self.lv = _pack_levels([diag_first(lv[i].A) for i in range(1, len(lv))], Ps[1:])
         self.key = key.copy()
         self._setup_order = np.argsort(key, kind="stable")
         self._setup_sorted = key[self._setup_order]
-        self._setup_P0 = Ps[0]  # adopt() derives the current level-0 prolongator from it
+        self._setup_P0 = Ps[0] if Ps else None  # adopt() derives the current P_0 from it
+        self._set_P0(self._setup_P0)
         self.changed = 0  # particles that differ from the setup's unknowns
         self.near_uses = 0
         self.near_limit = 3
         self.base_iters = None
         self.stale = False
 
-    def _append(self, P, index=None):
-        R = P.T.tocsr()
-        parts = ((self.P_p, P.indptr, np.int64), (self.P_i, P.indices, np.int32),
-                 (self.P_d, P.data, np.float64), (self.R_p, R.indptr, np.int64),
-                 (self.R_i, R.indices, np.int32), (self.R_d, R.data, np.float64))
-        for lst, arr, dt in parts:
-            arr = np.ascontiguousarray(arr, dtype=dt)
-            if index is None:
-                lst.append(arr)
-            else:
-                lst[index] = arr
+    def _set_P0(self, P):
+        if P is None:
+            z = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0))
+            self._P0, self._R0 = z, z
+        else:
+            self._P0, self._R0 = _csr_arrays(P), _csr_arrays(P.T)
 
     def adopt(self, key, max_new=0):
         """True if this hierarchy can precondition the unknowns ``key`` (particle of each row).
@@ -258,6 +294,8 @@ class _Hierarchy:
         """
         if key.size == self.key.size and np.array_equal(key, self.key):
             return self._count_use()
+        if self._setup_P0 is None:
+            return False
         pos = np.minimum(np.searchsorted(self._setup_sorted, key), self._setup_sorted.size - 1)
         found = self._setup_sorted[pos] == key
         nfound = int(found.sum())
@@ -269,10 +307,7 @@ class _Hierarchy:
         if changed:
             P = (sp_diags(found.astype(np.float64)) @ P).tocsr()
             P.eliminate_zeros()
-        self._append(P, index=0)
-        if key.size != self.key.size:
-            for lst in (self.xs, self.bs, self.rs):
-                lst[0] = np.zeros(key.size)
+        self._set_P0(P)
         self.changed = changed
         self.key = key.copy()
         return self._count_use()
@@ -289,17 +324,10 @@ class _Hierarchy:
         return True
 
     def run(self, indptr, indices, data, b, x, rtol, maxiter):
+        """CG on the current matrix (the finest level always takes it) with this hierarchy."""
         cols, vals = csr_to_ell(indptr, indices, data)
-        self.A_cols[0] = cols
-        self.A_vals[0] = vals
-        inv = self.A_inv[0]
-        if inv.shape[0] != vals.shape[0]:
-            inv = np.empty(vals.shape[0])
-        _inverse_diagonal(vals, inv)
-        self.A_inv[0] = inv
-        return _amg_pcg(self.A_cols, self.A_vals, self.A_inv, self.P_p, self.P_i, self.P_d, self.R_p,
-                        self.R_i, self.R_d, self.coarse_inv, self.xs, self.bs, self.rs, b, x, rtol,
-                        maxiter)
+        fine = (cols, vals, 1.0 / vals[:, 0], *self._P0, *self._R0, np.empty(b.size))
+        return _amg_pcg(fine, self.lv, self.coarse_inv, b, x, rtol, maxiter)
 
 
 class AMGSolver:
