@@ -190,3 +190,27 @@ def test_clip_modes():
     pressure.scatter_rows(np.array([-1.0, 2.0]), np.array([0, -1, 1]), p,
                           pressure.clip_now(2, surf))
     assert np.array_equal(p, [0.0, 0.0, 2.0])
+
+
+@pytest.mark.parametrize("name,order", sorted(pressure.GUESS_ORDER.items()))
+def test_initial_guess_extrapolates_polynomials_in_time_exactly(name, order):
+    """guess_rows: the degree-``order`` extrapolation is exact for a pressure that is a
+    polynomial of that degree in time (and not for one degree more), and shifts the history."""
+    rng = np.random.default_rng(0)
+    n = 50
+    row = np.where(rng.random(n) < 0.8, 0, -1)
+    nrow = int((row == 0).sum())
+    row[row == 0] = np.arange(nrow)
+    c = rng.normal(size=(order + 2, n))
+
+    def field(t, degree):
+        return sum(c[k] * t**k for k in range(degree + 1))
+
+    for degree, exact in ((order, True), (order + 1, False)):
+        p, h1, h2 = field(0.0, degree), field(-1.0, degree), field(-2.0, degree)
+        h1_in, p_in = h1.copy(), p.copy()
+        guess = pressure.guess_rows(p, h1, h2, order, row, nrow)
+        ok = row >= 0
+        err = np.abs(guess[row[ok]] - field(1.0, degree)[ok]).max()
+        assert (err < 1e-12) == exact, (name, degree, err)
+        assert np.array_equal(h1, p_in) and np.array_equal(h2, h1_in)

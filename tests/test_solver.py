@@ -107,7 +107,7 @@ def test_mixed_pnd_time_keeps_the_pnd_term_weight_per_time():
     assert Simulation(prm, Scheme(source="mixed")).mixed_pnd_weight(5e-5) == 0.01
 
 
-@pytest.mark.parametrize("spacing,jacobi", [(1e-3, True), (5e-4, True), (4e-4, False),
+@pytest.mark.parametrize("spacing,jacobi", [(1e-3, True), (8e-4, True), (5e-4, False),
                                             (2e-4, False)])
 def test_auto_ppe_solver_takes_jacobi_on_small_systems(spacing, jacobi):
     """ppe_solver='auto' (default): the fused Jacobi-CG step below AUTO_JACOBI_ROWS unknowns,
@@ -120,3 +120,49 @@ def test_auto_ppe_solver_takes_jacobi_on_small_systems(spacing, jacobi):
     assert (rows < AUTO_JACOBI_ROWS) == jacobi and sim._use_jacobi == jacobi
     assert Simulation(prm, Scheme(ppe_solver="jacobi"))._use_jacobi
     assert not Simulation(prm, Scheme(ppe_solver="amg"))._use_jacobi or rows < 200
+
+
+@pytest.mark.parametrize("solver", ["amg", "jacobi"])
+def test_extrapolated_ppe_start_saves_iterations_not_accuracy(solver):
+    """ppe_initial_guess changes where CG starts, not what it converges to: 300 steps of the
+    2 deg channel give the same flow within the PPE tolerance's reach (1e-6 of the velocity).
+    With AMG the quadratic extrapolation needs fewer iterations than the last pressure; the
+    Jacobi-CG count hardly depends on the start (here 43 vs 41 over these steps; -16 % over
+    10 000 steps of this channel, +2 % for the film), so only its accuracy is checked."""
+    prm = RunParams(case="poiseuille", angle=2.0, spacing=5e-4)
+    sims = {}
+    for guess in ("previous", "quadratic"):
+        sim = Simulation(prm, Scheme(ppe_solver=solver, ppe_initial_guess=guess))
+        dt, _, nsub = sim.choose_dt(0.01)
+        for _ in range(300):
+            sim.step(dt, nsub)
+        sims[guess] = sim
+    a, b = sims["previous"], sims["quadratic"]
+    ua, ub = a.u[np.argsort(a.ids)], b.u[np.argsort(b.ids)]
+    assert np.abs(ua - ub).max() <= 1e-6 * np.abs(ua).max()
+    if solver == "amg":
+        assert np.mean(b.ppe_iters[100:]) < 0.8 * np.mean(a.ppe_iters[100:])
+
+
+def test_initial_guess_history_restarts_after_a_rejected_step_and_a_new_dt():
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=1e-3)
+    sim = Simulation(prm, Scheme())
+    for _ in range(3):
+        sim.step(1e-4)
+    assert sim._guess_order_now() == 2
+    sim.step(5e-5)  # a new dt: the history of the old one is not used
+    assert sim._guess_avail == 1
+    sim.step(5e-5)
+    assert sim._guess_order_now() == 2
+    from mpsflow.solver import StepRejected
+
+    def burst(dt, nsub):
+        sim.p[:] = 1e9  # a rejected step's pressure must not enter the next start
+        raise StepRejected("burst")
+
+    p_before, step = sim.p.copy(), sim._step
+    sim._step = burst
+    with pytest.raises(StepRejected):
+        sim.step(5e-5)
+    sim._step = step
+    assert sim._guess_order_now() == 0 and np.array_equal(sim.p, p_before)

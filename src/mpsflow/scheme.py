@@ -120,6 +120,7 @@ _CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "nev
 LAPLACIANS = ("original", "khayyer_gotoh", "least_squares")
 WALL_VELOCITIES = ("zero", "mirror")
 PPE_SOLVERS = ("auto", "amg", "jacobi")
+PPE_GUESSES = ("previous", "linear", "quadratic")
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,9 @@ class Scheme(_Options):
                          or 'jacobi' (the whole step then one compiled call); 'auto' (default):
                          jacobi below solver.AUTO_JACOBI_ROWS unknowns, amg above
       ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
+      ppe_initial_guess  where CG starts: the last pressure ('previous') or its extrapolation in
+                         time through the last two ('linear') or three ('quadratic', default)
+                         steps of the same dt; only the iteration count depends on it
     Free surface (§2.2.2, mixed criterion: both must hold)
       surface_beta_pnd   pnd < beta * n0 (paper 0.97)
       surface_beta_count neighbour count (Eq. 9 weight) < beta * N0 (paper 0.85)
@@ -196,6 +200,7 @@ class Scheme(_Options):
     ppe_solver: str = "auto"
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
+    ppe_initial_guess: str = "quadratic"
     surface_beta_pnd: float = 0.97
     surface_beta_count: float = 0.85
     collision: bool = False
@@ -225,6 +230,7 @@ class Scheme(_Options):
         _positive("compressibility", self.compressibility, allow_zero=True)
         _choices("ppe_solver", self.ppe_solver, PPE_SOLVERS)
         _in_range("ppe_rtol", self.ppe_rtol, 0.0, 1.0)
+        _choices("ppe_initial_guess", self.ppe_initial_guess, PPE_GUESSES)
         if self.ppe_maxiter < 1:
             raise ConfigError(f"ppe_maxiter={self.ppe_maxiter!r} must be >= 1")
         _in_range("surface_beta_pnd", self.surface_beta_pnd, 0.0, 1.0, hi_open=False)

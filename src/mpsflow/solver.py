@@ -45,13 +45,12 @@ _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
 _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 
 # ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
-# Python per step) is used instead of AMG-CG.  Measured in the study's cold sweep (5845786, Jacobi,
-# against d70845a, AMG; wall time of each 5 s channel / 1.5 s film run at 2 and 10 deg):
-# 0.8 mm (240 unknowns) channel 10.8-11.1 vs 13.9-15.7 s, film 2.9-3.2 vs 6.5-7.5 s; 0.5 mm (600)
-# channel 35.0-37.4 vs 30.8-36.6 s (a little slower), film 8.6-9.4 vs 11.1-13.3 s.  Above it AMG
-# wins clearly (1 s of the 5 deg channel on a loaded machine: 0.4 mm, 930 unknowns, 19.8 s AMG vs
-# 25.8 s Jacobi; 0.3 mm, 1640, 33.7 vs 50.5 s).
-AUTO_JACOBI_ROWS = 800
+# Python per step) is used instead of AMG-CG.  Measured with the quadratic initial guess (1 s of
+# each run, dt = 1e-4 s, wall time Jacobi vs AMG, CG iterations per step): 0.5 mm (~600
+# unknowns) channel 2 deg 6.2 vs 4.2 s (35 vs 2.2 its), 10 deg 7.7 vs 6.0 s; film 2 deg 5.7 vs
+# 5.1 s, 10 deg 6.5 vs 7.8 s; 0.8 mm (~240) channel 2 deg 1.9 vs 1.6 s, film 2 deg 1.8 vs 2.0 s.
+# (With the last pressure as the start, before the extrapolation, Jacobi had won at 0.5 mm.)
+AUTO_JACOBI_ROWS = 400
 
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
           "output", "step_fused")
@@ -97,6 +96,11 @@ class Simulation:
         self.count = np.zeros(n)
         self.surface = np.zeros(n, dtype=np.bool_)
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
+        # P^{n-1}, P^{n-2} for the PPE's start (pressure.guess_rows), valid for _guess_avail steps
+        self._h1, self._h2 = np.zeros(n), np.zeros(n)
+        self._guess_order = pressure.GUESS_ORDER[s.ppe_initial_guess]
+        self._guess_avail = 0
+        self._guess_dt = 0.0
         self.fx, self.fy = params.force
         self.lap_mode = _LAP[s.laplacian]
         self.clip_mode = {"never": 0, "always": 1, "free_surface": 2}[s.clip_negative_pressure]
@@ -134,7 +138,7 @@ class Simulation:
         if self.rebuilds % 10 == 0 and not np.array_equal(order, np.arange(order.size)):
             # keep particles sorted by cell so neighbour loops stay in cache
             for name in ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd",
-                         "count", "surface"):
+                         "count", "surface", "_h1", "_h2"):
                 setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
             start, nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, self.layout.ymin,
                                            self.layout.ymax, self.cutoff)
@@ -199,15 +203,22 @@ class Simulation:
             for name in saved:
                 np.copyto(self._snap[name], getattr(self, name))
             clock = (self.time, self.step_count)
+        if dt != self._guess_dt:  # the extrapolation needs past steps of this dt
+            self._guess_avail, self._guess_dt = 0, dt
         try:
             self._step(dt, nsub)
         except StepRejected:
+            self._guess_avail = 0  # the history has moved on with the rejected step
             if s.step_retries == 0:
                 raise
             for name in saved:
                 np.copyto(getattr(self, name), self._snap[name])
             self.time, self.step_count = clock
             raise
+        self._guess_avail = min(self._guess_avail + 1, 2)
+
+    def _guess_order_now(self):
+        return min(self._guess_order, self._guess_avail)
 
     def mixed_pnd_weight(self, dt):
         """gamma' of the mixed PPE source at this dt (Scheme.mixed_pnd_time)."""
@@ -226,7 +237,8 @@ class Simulation:
             it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
                 self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
                 *common, s.ppe_rtol, s.ppe_maxiter, self.clip_mode, self.grad_mode,
-                b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax)
+                b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax, self._h1,
+                self._h2, self._guess_order_now())
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
         else:
@@ -234,7 +246,8 @@ class Simulation:
              viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
                                        self.normal, *common)
             t1 = _time.perf_counter()
-            sol = pressure.gather_rows(self.p, row, nrow)
+            sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
+                                      nrow)
             key = self.ids[pressure.row_owner(row, nrow)]
             it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
                                       s.ppe_maxiter)
@@ -301,7 +314,7 @@ class Simulation:
                                                       self.lc.laplacian_coef,
                                                       s.compressibility * prm.rho / (dt * dt))
         t3 = _time.perf_counter()
-        sol = pressure.gather_rows(self.p, row, nrow)
+        sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
         if self._use_jacobi:
             it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:

@@ -140,15 +140,16 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
                 wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
                 count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
                 mixed_gamma, ppe_coef, diag_extra, divu, un, vn, rtol, maxiter, clip_mode, grad_mode,
-                gx, gy, y_low, y_high, vmax):
-    """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
+                gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
+    """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
+    (``pressure.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
     (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
      viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                        wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
                        coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
                        mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn)
-    sol = pressure.gather_rows(p, row, nrow)
+    sol = pressure.guess_rows(p, h1, h2, guess_order, row, nrow)
     it, res = pressure.pcg(indptr, indices, data, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, 0
