@@ -37,11 +37,13 @@ def main():
     for _ in range(a.warmup):
         s.step(dt, nsub)
     n = s.x.size
-    saved = {k: getattr(s, k).copy() for k in ("x", "y", "u", "v", "p", "surface")}
+    saved = {k: getattr(s, k).copy() for k in ("x", "y", "u", "v", "p", "surface", "_h1", "_h2")}
+    avail = s._guess_avail
 
     def reset():
         for k, v in saved.items():
             np.copyto(getattr(s, k), v)
+        s._guess_avail = avail  # the PPE's start extrapolates the saved pressure history
 
     def timed(name, fn, restore=False):
         if restore:
@@ -79,7 +81,8 @@ def main():
         s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx))
     timed("  PPE assembly", lambda: pressure.assemble_ppe(
         ps, pe, pj, f, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
-    sol0 = pressure.gather_rows(s.p, row, nrow)
+    sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
+                               s._guess_order_now(), row, nrow)
     key = s.ids[pressure.row_owner(row, nrow)]
 
     def solve():
