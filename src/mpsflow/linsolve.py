@@ -204,6 +204,18 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     return it, rnorm / bnorm
 
 
+@njit(cache=True)
+def _amg_pcg_args(cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
+                  eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno,
+                  coarse_inv, b, x, rtol, maxiter):
+    """``_amg_pcg`` called with every array as its own argument: numba's dispatcher checks
+    plain array arguments in C, a tuple of arrays in Python (some 1 us per element)."""
+    fine = (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0)
+    lv = (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno,
+          rpo, rno)
+    return _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter)
+
+
 def _concat(arrays, dtype):
     """One flat array of ``arrays`` and the offsets of each (len(arrays) + 1)."""
     arrays = [np.ascontiguousarray(a, dtype=dtype).ravel() for a in arrays]
@@ -326,8 +338,8 @@ class _Hierarchy:
     def run(self, indptr, indices, data, b, x, rtol, maxiter):
         """CG on the current matrix (the finest level always takes it) with this hierarchy."""
         cols, vals = csr_to_ell(indptr, indices, data)
-        fine = (cols, vals, 1.0 / vals[:, 0], *self._P0, *self._R0, np.empty(b.size))
-        return _amg_pcg(fine, self.lv, self.coarse_inv, b, x, rtol, maxiter)
+        return _amg_pcg_args(cols, vals, 1.0 / vals[:, 0], *self._P0, *self._R0,
+                             np.empty(b.size), *self.lv, self.coarse_inv, b, x, rtol, maxiter)
 
 
 class AMGSolver:

@@ -160,12 +160,10 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
 
 
 @njit(cache=True, parallel=True)
-def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
-    """``viscous_operator`` for Eq. 6 (a = scale * w(r_ij), scale = 2d / (n0 lambda)) straight
-    from the Verlet list (``start``, ``nbr``: pairs up to re + skin): one pass keeps each fluid
-    row's pairs r < re in a row of fixed capacity, then the rows are packed, so no pair arrays
-    are built.  Same pairs in the same order as ``operators.active_pairs``, so the same sums to
-    the last bit."""
+def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
+    """The pass shared by ``viscous_operator_eq6`` and ``viscous_ell_eq6``: each fluid row's
+    pairs r < re from the Verlet list, in a row of fixed capacity ``cap`` (tcol, tval, count),
+    and diag."""
     row, fidx = _fluid_rows(kind)
     m = fidx.shape[0]
     re2 = re * re
@@ -175,7 +173,7 @@ def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, w
             cap = start[i + 1] - start[i]
     tcol = np.empty(m * cap, dtype=np.int32)
     tval = np.empty(m * cap, dtype=np.float64)
-    rowlen = np.zeros(m + 1, dtype=np.int64)
+    cnt = np.zeros(m, dtype=np.int64)
     diag = np.empty(m, dtype=np.float64)
     for rr in prange(m):
         i = fidx[rr]
@@ -198,18 +196,57 @@ def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, w
                 else:
                     d += _wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
         diag[rr] = d
-        rowlen[rr + 1] = q - rr * cap
+        cnt[rr] = q - rr * cap
+    return fidx, tcol, tval, cnt, cap, diag
+
+
+@njit(cache=True)
+def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
+    """``viscous_operator`` for Eq. 6 (a = scale * w(r_ij), scale = 2d / (n0 lambda)) straight
+    from the Verlet list (``start``, ``nbr``: pairs up to re + skin): one pass keeps each fluid
+    row's pairs r < re in a row of fixed capacity, then the rows are packed, so no pair arrays
+    are built.  Same pairs in the same order as ``operators.active_pairs``, so the same sums to
+    the last bit."""
+    fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
+                                                 normal, wall_mode, l0)
+    m = fidx.shape[0]
+    rowlen = np.zeros(m + 1, dtype=np.int64)
     for rr in range(m):
-        rowlen[rr + 1] += rowlen[rr]
+        rowlen[rr + 1] = rowlen[rr] + cnt[rr]
     indices = np.empty(rowlen[m], dtype=np.int32)
     a = np.empty(rowlen[m], dtype=np.float64)
-    for rr in prange(m):
+    for rr in range(m):
         q = rr * cap
         for p in range(rowlen[rr], rowlen[rr + 1]):
             indices[p] = tcol[q]
             a[p] = tval[q]
             q += 1
     return fidx, rowlen, indices, a, diag
+
+
+@njit(cache=True)
+def viscous_ell_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
+    """``viscous_operator_eq6`` packed straight into the ELL form the explicit sub-steps use:
+    (fidx, cols, vals, diag), equal to ``csr_to_ell`` of its CSR arrays (no CSR in between)."""
+    fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
+                                                 normal, wall_mode, l0)
+    m = fidx.shape[0]
+    width = 1
+    for rr in range(m):
+        if cnt[rr] > width:
+            width = cnt[rr]
+    cols = np.empty((m, width), dtype=np.int32)
+    vals = np.zeros((m, width))
+    for rr in range(m):
+        q = rr * cap
+        c = cnt[rr]
+        for k in range(width):
+            if k < c:
+                cols[rr, k] = tcol[q + k]
+                vals[rr, k] = tval[q + k]
+            else:
+                cols[rr, k] = rr
+    return fidx, cols, vals, diag
 
 
 @njit(cache=True)
@@ -259,6 +296,12 @@ def monotone_substeps(dt, nu, indptr, a, diag):
 def explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, nu, dts, nsub, fx, fy):
     """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place)."""
     cols, vals = csr_to_ell(indptr, indices, a)
+    ell_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy)
+
+
+@njit(cache=True)
+def ell_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
+    """``explicit_viscous_substeps`` on the operator's ELL form (cols, vals)."""
     m = uf.shape[0]
     cur = np.empty((m, 2))
     nxt = np.empty((m, 2))

@@ -74,6 +74,15 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
                   wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
+    if not implicit and lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: no CSR
+        fidx, cols, vals, d = pressure.viscous_ell_eq6(x, y, kind, start, nbr, re, Lx,
+                                                       lap_coef, plane, normal, wall_mode, l0)
+        uf = u[fidx]
+        vf = v[fidx]
+        pressure.ell_viscous_substeps(cols, vals, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
+        u[fidx] = uf
+        v[fidx] = vf
+        return 0.0, nsub
     fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
                                          lap_coef, lap_mode, wall_mode, l0, surface)
     uf = u[fidx]
