@@ -222,3 +222,21 @@ def test_initial_guess_extrapolates_polynomials_in_time_exactly(name, order):
         err = np.abs(guess[row[ok]] - field(1.0, degree)[ok]).max()
         assert (err < 1e-12) == exact, (name, degree, err)
         assert np.array_equal(h1, p_in) and np.array_equal(h2, h1_in)
+
+
+def test_rs_setup_with_low_threshold_and_second_pass_converges_faster(monkeypatch):
+    """The Ruge-Stueben settings (linsolve.RS_THETA, RS_SECOND_PASS) against pyamg's defaults
+    (0.25, no second pass) on a disordered channel: fewer CG iterations to the same tolerance."""
+    from mpsflow import linsolve
+
+    sim, row, nrow, ip, ind, dat, rhs = _system("poiseuille", spacing=2.5e-4)
+    its = {}
+    for name, theta, second in (("defaults", 0.25, False),
+                                ("ours", linsolve.RS_THETA, linsolve.RS_SECOND_PASS)):
+        monkeypatch.setattr(linsolve, "RS_THETA", theta)
+        monkeypatch.setattr(linsolve, "RS_SECOND_PASS", second)
+        x = np.zeros(nrow)
+        it, res = AMGSolver().solve(row, ip, ind, dat, rhs, x, 1e-10, 500)
+        assert res <= 1e-10
+        its[name] = it
+    assert its["ours"] < its["defaults"], its

@@ -216,6 +216,15 @@ def _amg_pcg_args(cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols,
     return _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter)
 
 
+#: Ruge-Stueben setup: strength threshold and the second pass of the C/F splitting (which makes
+#: every strong F-F connection share a C point).  pyamg's defaults are 0.25 and no second pass;
+#: measured over 3000 steps of the 0.2 mm runs at 10 deg (CG iterations per step, operator
+#: complexity): channel 6.76 (1.41) with the defaults, theta 0.1 5.87 (1.44), second pass alone
+#: 5.44 (1.62), both 5.27 (1.46); film 8.00 -> 6.08 with both; the 2 deg channel 2.73 -> 2.74.
+RS_THETA = 0.1
+RS_SECOND_PASS = True
+
+
 def _concat(arrays, dtype):
     """One flat array of ``arrays`` and the offsets of each (len(arrays) + 1)."""
     arrays = [np.ascontiguousarray(a, dtype=dtype).ravel() for a in arrays]
@@ -265,7 +274,9 @@ class _Hierarchy:
         A = sp.csr_matrix((data.copy(), indices.copy(), indptr.copy()), shape=(n, n))
         A.sort_indices()  # pyamg needs canonical CSR (ours stores the diagonal first)
         if method == "rs":
-            ml = pyamg.ruge_stuben_solver(A, max_coarse=max_coarse, keep=False)
+            ml = pyamg.ruge_stuben_solver(A, max_coarse=max_coarse, keep=False,
+                                          strength=("classical", {"theta": RS_THETA}),
+                                          CF=("RS", {"second_pass": RS_SECOND_PASS}))
         else:  # smoothed aggregation; 'local' weighting is a deterministic Gershgorin bound
             ml = pyamg.smoothed_aggregation_solver(
                 A, max_coarse=max_coarse, keep=False,
