@@ -1,7 +1,8 @@
 """Conjugate gradient preconditioned by algebraic multigrid, for the PPE.
 
 The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matrices) comes from
-pyamg's classical Ruge-Stueben setup (default; or smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
+pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND_PASS``; or
+smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
 sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows, which
 vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step while its unknowns stay
 the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
