@@ -104,6 +104,15 @@ def diag_first(A):
     return ip, ind, dat
 
 
+@njit(cache=True, inline="always")
+def _level_matrix(ecols, evals, eoff, ewidth, voff, l):
+    """The ELL (cols, vals) views of packed coarse level l."""
+    n = voff[l + 1] - voff[l]
+    w = ewidth[l]
+    return (ecols[eoff[l]:eoff[l + 1]].reshape((n, w)),
+            evals[eoff[l]:eoff[l + 1]].reshape((n, w)))
+
+
 @njit(cache=True)
 def _vcycle(fine, lv, coarse_inv, r, z):
     """z = M^-1 r with one symmetric V(1,1) cycle.
@@ -129,10 +138,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
     _ell_residual(cols0, vals0, z, r, res0)
     _spmv(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
     for l in range(nc - 1):  # coarse levels above the coarsest
-        n = voff[l + 1] - voff[l]
-        w = ewidth[l]
-        cols = ecols[eoff[l]:eoff[l + 1]].reshape((n, w))
-        vals = evals[eoff[l]:eoff[l + 1]].reshape((n, w))
+        cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
         x = xs[voff[l]:voff[l + 1]]
         b = bs[voff[l]:voff[l + 1]]
         rr = rs[voff[l]:voff[l + 1]]
@@ -150,10 +156,8 @@ def _vcycle(fine, lv, coarse_inv, r, z):
             s += coarse_inv[a, c] * b[c]
         xl[a] = s
     for l in range(nc - 2, -1, -1):  # back up: prolongate, correct, post-smooth
-        n = voff[l + 1] - voff[l]
-        w = ewidth[l]
-        cols = ecols[eoff[l]:eoff[l + 1]].reshape((n, w))
-        vals = evals[eoff[l]:eoff[l + 1]].reshape((n, w))
+        cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
+        n = cols.shape[0]
         x = xs[voff[l]:voff[l + 1]]
         rr = rs[voff[l]:voff[l + 1]]
         _spmv(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],

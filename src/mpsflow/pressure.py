@@ -230,22 +230,8 @@ def viscous_ell_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_m
     (fidx, cols, vals, diag), equal to ``csr_to_ell`` of its CSR arrays (no CSR in between)."""
     fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
                                                  normal, wall_mode, l0)
-    m = fidx.shape[0]
-    width = 1
-    for rr in range(m):
-        if cnt[rr] > width:
-            width = cnt[rr]
-    cols = np.empty((m, width), dtype=np.int32)
-    vals = np.zeros((m, width))
-    for rr in range(m):
-        q = rr * cap
-        c = cnt[rr]
-        for k in range(width):
-            if k < c:
-                cols[rr, k] = tcol[q + k]
-                vals[rr, k] = tval[q + k]
-            else:
-                cols[rr, k] = rr
+    first = np.arange(fidx.shape[0]) * cap
+    cols, vals = _pack_ell(tcol, tval, first, cnt)
     return fidx, cols, vals, diag
 
 
@@ -254,20 +240,27 @@ def csr_to_ell(indptr, indices, data):
     """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
     the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
     the compiler vectorise the row sums (about 2x faster than CSR here)."""
-    n = indptr.shape[0] - 1
+    return _pack_ell(indices, data, indptr[:-1], indptr[1:] - indptr[:-1])
+
+
+@njit(cache=True)
+def _pack_ell(col_src, val_src, first, count):
+    """ELL arrays (n, W) of rows i = the ``count[i]`` entries from ``first[i]`` on, W the longest
+    row; padding points at the row itself with a zero value."""
+    n = first.shape[0]
     width = 1
     for i in range(n):
-        if indptr[i + 1] - indptr[i] > width:
-            width = indptr[i + 1] - indptr[i]
+        if count[i] > width:
+            width = count[i]
     cols = np.empty((n, width), dtype=np.int32)
     vals = np.zeros((n, width))
     for i in range(n):
-        k0 = indptr[i]
-        m = indptr[i + 1] - k0
+        k0 = first[i]
+        m = count[i]
         for k in range(width):
             if k < m:
-                cols[i, k] = indices[k0 + k]
-                vals[i, k] = data[k0 + k]
+                cols[i, k] = col_src[k0 + k]
+                vals[i, k] = val_src[k0 + k]
             else:
                 cols[i, k] = i
     return cols, vals
