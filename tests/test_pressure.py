@@ -148,9 +148,10 @@ def test_monotone_substeps_keep_the_maximum_principle():
     assert n >= 2 and dt / n * nu * d.max() <= 1.0 + 1e-12
     assert dt / (n - 1) * nu * d.max() > 1.0
     u0 = np.where(np.random.default_rng(2).random(fidx.size) < 0.5, -1.0, 1.0)
+    cols, vals = pressure.csr_to_ell(ip, ind, a)
     for nsub, grows in ((n, False), (max(1, n // 2), True)):
         u, v = u0.copy(), u0.copy()
-        pressure.explicit_viscous_substeps(ip, ind, a, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
+        pressure.explicit_viscous_substeps(cols, vals, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
         assert (np.abs(u).max() > 1.0 + 1e-12) == grows, nsub
 
 

@@ -286,15 +286,10 @@ def monotone_substeps(dt, nu, indptr, a, diag):
 
 
 @njit(cache=True)
-def explicit_viscous_substeps(indptr, indices, a, diag, uf, vf, nu, dts, nsub, fx, fy):
-    """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place)."""
-    cols, vals = csr_to_ell(indptr, indices, a)
-    ell_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy)
-
-
-@njit(cache=True)
-def ell_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
-    """``explicit_viscous_substeps`` on the operator's ELL form (cols, vals)."""
+def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
+    """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place) with
+    the operator in ELL form (cols, vals: ``csr_to_ell`` of ``viscous_operator``'s arrays, or
+    ``viscous_ell_eq6``) and its diag."""
     m = uf.shape[0]
     cur = np.empty((m, 2))
     nxt = np.empty((m, 2))
@@ -424,15 +419,6 @@ def ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma):
         else:
             b[r] = rho * gamma * dev / (dt * dt)
     return b
-
-
-@njit(cache=True)
-def gather_rows(p, row, nrow):
-    out = np.zeros(nrow)
-    for i in range(p.shape[0]):
-        if row[i] >= 0:
-            out[row[i]] = p[i]
-    return out
 
 
 #: ``Scheme.ppe_initial_guess`` -> the degree of the extrapolation in time

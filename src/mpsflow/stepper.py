@@ -74,12 +74,17 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
                   wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
-    if not implicit and lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: no CSR
-        fidx, cols, vals, d = pressure.viscous_ell_eq6(x, y, kind, start, nbr, re, Lx,
-                                                       lap_coef, plane, normal, wall_mode, l0)
+    if not implicit:
+        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: straight into ELL rows
+            fidx, cols, vals, d = pressure.viscous_ell_eq6(x, y, kind, start, nbr, re, Lx,
+                                                           lap_coef, plane, normal, wall_mode, l0)
+        else:
+            fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
+                                                 lap_coef, lap_mode, wall_mode, l0, surface)
+            cols, vals = pressure.csr_to_ell(ip, ind, a)
         uf = u[fidx]
         vf = v[fidx]
-        pressure.ell_viscous_substeps(cols, vals, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
+        pressure.explicit_viscous_substeps(cols, vals, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
         u[fidx] = uf
         v[fidx] = vf
         return 0.0, nsub
@@ -89,18 +94,14 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
     vf = v[fidx]
     worst = 0.0
     iters = 0
-    if implicit:
-        mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt)
-        for comp in range(2):
-            sol = uf if comp == 0 else vf
-            rhs = sol + dt * (fx if comp == 0 else fy)
-            it, res = pressure.pcg(mip, mind, mdat, rhs, sol, 1e-12, 1000)
-            iters += it
-            if res > worst:
-                worst = res
-    else:
-        iters = nsub
-        pressure.explicit_viscous_substeps(ip, ind, a, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
+    mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt)
+    for comp in range(2):
+        sol = uf if comp == 0 else vf
+        rhs = sol + dt * (fx if comp == 0 else fy)
+        it, res = pressure.pcg(mip, mind, mdat, rhs, sol, 1e-12, 1000)
+        iters += it
+        if res > worst:
+            worst = res
     u[fidx] = uf
     v[fidx] = vf
     return worst, iters
