@@ -155,6 +155,37 @@ def test_monotone_substeps_keep_the_maximum_principle():
         assert (np.abs(u).max() > 1.0 + 1e-12) == grows, nsub
 
 
+@pytest.mark.parametrize("pad", [0, 1, 3, 8])
+def test_width_specialised_substeps_match_the_csr_euler_steps(pad):
+    """Each row width (the fixed-width kernels of SUBSTEP_WIDTHS and, padded beyond them, the
+    generic one) gives the forward-Euler sub-steps written out with the CSR operator, to the
+    last bit: same terms in the same order, the padding adding zeros."""
+    _, ip, ind, a, d = _viscous_op(perturbation=0.2)
+    cols, vals = pressure.csr_to_ell(ip, ind, a)
+    m = d.size
+    if pad:
+        cols = np.hstack([cols, np.repeat(np.arange(m, dtype=np.int32)[:, None], pad, 1)])
+        vals = np.hstack([vals, np.zeros((m, pad))])
+    rng = np.random.default_rng(4)
+    u0, v0 = rng.standard_normal(m), rng.standard_normal(m)
+    nu, dts, nsub, fx, fy = 1e-3, 2e-5, 3, 0.7, -9.8
+    u, v = u0.copy(), v0.copy()
+    pressure.explicit_viscous_substeps(cols, vals, d, u, v, nu, dts, nsub, fx, fy)
+    ru, rv = u0.copy(), v0.copy()
+    for _ in range(nsub):
+        nu_, nv_ = np.empty(m), np.empty(m)
+        for r in range(m):
+            su = sv = 0.0
+            for k in range(ip[r], ip[r + 1]):
+                su += a[k] * ru[ind[k]]
+                sv += a[k] * rv[ind[k]]
+            nu_[r] = ru[r] + dts * (nu * (su - d[r] * ru[r]) + fx)
+            nv_[r] = rv[r] + dts * (nu * (sv - d[r] * rv[r]) + fy)
+        ru, rv = nu_, nv_
+    assert cols.shape[1] in pressure.SUBSTEP_WIDTHS or pad == 8
+    assert np.array_equal(u, ru) and np.array_equal(v, rv)
+
+
 @pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
 @pytest.mark.parametrize("wall_velocity", ["zero", "mirror"])
 def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wall_velocity):

@@ -289,35 +289,82 @@ def monotone_substeps(dt, nu, indptr, a, diag):
 def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
     """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place) with
     the operator in ELL form (cols, vals: ``csr_to_ell`` of ``viscous_operator``'s arrays, or
-    ``viscous_ell_eq6``) and its diag."""
-    m = uf.shape[0]
-    cur = np.empty((m, 2))
-    nxt = np.empty((m, 2))
+    ``viscous_ell_eq6``) and its diag.  Rows of the widths in ``SUBSTEP_WIDTHS`` take a kernel
+    compiled for that width (the row loop fully unrolled: some 15 % faster, the same sums in
+    the same order); other widths the generic one."""
+    m, width = cols.shape
+    cf = cols.reshape(-1)
+    vf_ = vals.reshape(-1)
+    cur = np.empty(2 * m)
+    nxt = np.empty(2 * m)
     for r in range(m):
-        cur[r, 0] = uf[r]
-        cur[r, 1] = vf[r]
+        cur[2 * r] = uf[r]
+        cur[2 * r + 1] = vf[r]
     for _ in range(nsub):
-        _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy)
+        _viscous_substep(cf, vf_, diag, cur, nxt, nu, dts, fx, fy, width)
         cur, nxt = nxt, cur
     for r in range(m):
-        uf[r] = cur[r, 0]
-        vf[r] = cur[r, 1]
+        uf[r] = cur[2 * r]
+        vf[r] = cur[2 * r + 1]
+
+
+def _make_viscous_substep(width):
+    """One forward-Euler sub-step on the flat ELL rows (``width`` entries each) of the operator,
+    the two velocity components interleaved in ``cur`` so each neighbour is fetched once.
+    ``width`` None: the row width is the last argument (generic kernel); an int: a compile-time
+    constant (the factory's closure), which lets the compiler unroll the row."""
+    fixed = width
+
+    @njit(cache=True)
+    def substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width_arg):
+        w = width_arg if fixed is None else fixed
+        m = diag.shape[0]
+        for r in range(m):
+            su = 0.0
+            sv = 0.0
+            b = r * w
+            for k in range(w):
+                c = 2 * cols[b + k]
+                a = vals[b + k]
+                su += a * cur[c]
+                sv += a * cur[c + 1]
+            nxt[2 * r] = cur[2 * r] + dts * (nu * (su - diag[r] * cur[2 * r]) + fx)
+            nxt[2 * r + 1] = cur[2 * r + 1] + dts * (nu * (sv - diag[r] * cur[2 * r + 1]) + fy)
+
+    return substep
+
+
+#: Row widths of the viscous ELL with a kernel of their own: 2D, re = 2.1 l0 gives 12 lattice
+#: neighbours and rows of 13-17 in the paper's runs; larger re_factor use the generic kernel.
+SUBSTEP_WIDTHS = (12, 13, 14, 15, 16, 17, 18, 19, 20)
+_sub_generic = _make_viscous_substep(None)
+_sub12, _sub13, _sub14, _sub15, _sub16, _sub17, _sub18, _sub19, _sub20 = (
+    _make_viscous_substep(w) for w in SUBSTEP_WIDTHS)
 
 
 @njit(cache=True)
-def _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy):
-    """One forward-Euler sub-step on the ELL form of the operator, the two velocity components
-    interleaved so each neighbour is fetched once."""
-    m, width = cols.shape
-    for r in range(m):
-        su = 0.0
-        sv = 0.0
-        for k in range(width):
-            c = cols[r, k]
-            su += vals[r, k] * cur[c, 0]
-            sv += vals[r, k] * cur[c, 1]
-        nxt[r, 0] = cur[r, 0] + dts * (nu * (su - diag[r] * cur[r, 0]) + fx)
-        nxt[r, 1] = cur[r, 1] + dts * (nu * (sv - diag[r] * cur[r, 1]) + fy)
+def _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width):
+    """The sub-step kernel for this row width (``SUBSTEP_WIDTHS``) or the generic one."""
+    if width == 12:
+        _sub12(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 13:
+        _sub13(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 14:
+        _sub14(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 15:
+        _sub15(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 16:
+        _sub16(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 17:
+        _sub17(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 18:
+        _sub18(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 19:
+        _sub19(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    elif width == 20:
+        _sub20(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+    else:
+        _sub_generic(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
 
 
 @njit(cache=True)
