@@ -76,10 +76,10 @@ def main():
     timed("    viscous operator build", lambda: s.viscous_operator())
     reset()
     predict()
-    ps, pe, pj, dx, dy, f, row, nrow, ip, ind, dat, rhs, _, _ = out["p"]
+    ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
     timed("  provisional pair pass", lambda: operators.active_pairs(
         s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx))
-    timed("  PPE assembly", lambda: pressure.assemble_ppe(
+    timed("  PPE assembly", lambda: pressure.assemble_ppe_ell(
         ps, pe, pj, f, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
     sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
                                s._guess_order_now(), row, nrow)
@@ -87,8 +87,8 @@ def main():
 
     def solve():
         x = sol0.copy()
-        out["it"] = s._amg.solve(key, ip, ind, dat, rhs, x, s.scheme.ppe_rtol,
-                                 s.scheme.ppe_maxiter)
+        out["it"] = s._amg.solve_ell(key, cols, vals, counts, rhs, x, s.scheme.ppe_rtol,
+                                     s.scheme.ppe_maxiter)
         out["x"] = x
 
     timed("PPE solve (CG + AMG)", solve)

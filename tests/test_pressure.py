@@ -127,6 +127,64 @@ def _viscous_op(spacing=1e-3, perturbation=0.1):
     return sim.viscous_operator()
 
 
+def _reference_jacobi_cg(A, b, x, rtol, maxiter):
+    """Jacobi-CG written out with scipy's CSR product (rows summed in stored order, as CSR
+    kernels do) and the package's sequential dot product."""
+    x = x.copy()
+    inv = 1.0 / A.diagonal()
+    r = b - A @ x
+    bnorm = np.sqrt(pressure._dot(b, b))
+    z = r * inv
+    p = z.copy()
+    rz = pressure._dot(r, z)
+    for it in range(1, maxiter + 1):
+        q = A @ p
+        alpha = rz / pressure._dot(p, q)
+        x += alpha * p
+        r -= alpha * q
+        rnorm = np.sqrt(pressure._dot(r, r))
+        if rnorm <= rtol * bnorm:
+            break
+        z = r * inv
+        rz_new = pressure._dot(r, z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return it, rnorm / bnorm, x
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
+def test_ppe_assembled_in_ell_form_is_the_csr_matrix_and_solves_alike(case):
+    """``assemble_ppe_ell`` is ``csr_to_ell`` of ``assemble_ppe`` to the last bit (counts
+    included, and back through ``ell_to_csr``); Jacobi-CG on it is the CSR iteration to the
+    last bit (the ELL rows sum in CSR order, then the padding's zeros), and the AMG path
+    solves it too."""
+    sim = Simulation(RunParams(case=case, spacing=5e-4, perturbation=0.15, seed=5), Scheme())
+    ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    sim.surface[:] = sim.y > sim.y[sim.kind == FLUID].max() - 1.2e-3
+    row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
+    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow, 2.5, 0.1)
+    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, 2.5,
+                                                   0.1)
+    rc, rv = pressure.csr_to_ell(ip, ind, dat)
+    assert np.array_equal(cols, rc) and np.array_equal(vals, rv)
+    assert np.array_equal(counts, np.diff(ip)) and counts.min() < cols.shape[1]  # padded rows
+    for a, b in zip(pressure.ell_to_csr(cols, vals, counts), (ip, ind, dat)):
+        assert np.array_equal(a, b)
+    A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))
+    rhs = np.random.default_rng(6).standard_normal(nrow)
+    x0 = 1e-3 * np.random.default_rng(7).standard_normal(nrow)
+    it1, r1, x1 = _reference_jacobi_cg(A, rhs, x0, 1e-10, 5000)
+    x2 = x0.copy()
+    it2, r2 = pressure.pcg_ell(cols, vals, rhs, x2, 1e-10, 5000)
+    assert r1 <= 1e-10 and (it1, r1) == (it2, r2) and np.array_equal(x1, x2)
+    assert nrow >= 2 * AMGSolver().max_coarse  # the multigrid path, not its Jacobi fallback
+    x3 = x0.copy()
+    it3, r3 = AMGSolver().solve_ell(np.arange(nrow), cols, vals, counts, rhs, x3, 1e-10, 500)
+    assert r3 <= 1e-10 and it3 < it1 / 2
+    np.testing.assert_allclose(A @ x3, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
+
+
 def test_ell_form_gives_the_csr_products():
     _, ip, ind, a, _ = _viscous_op()
     cols, vals = pressure.csr_to_ell(ip, ind, a)

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 from scipy.sparse import diags as sp_diags
 
-from .pressure import _dot, _spmv, csr_to_ell
+from .pressure import _dot, _spmv, csr_to_ell, ell_to_csr
 
 
 @njit(cache=True, fastmath=True)
@@ -351,9 +351,9 @@ class _Hierarchy:
         self.near_uses += 1
         return True
 
-    def run(self, indptr, indices, data, b, x, rtol, maxiter):
-        """CG on the current matrix (the finest level always takes it) with this hierarchy."""
-        cols, vals = csr_to_ell(indptr, indices, data)
+    def run(self, cols, vals, b, x, rtol, maxiter):
+        """CG on the current matrix (ELL, diagonal first; the finest level always takes it) with
+        this hierarchy."""
         return _amg_pcg_args(cols, vals, 1.0 / vals[:, 0], *self._P0, *self._R0,
                              np.empty(b.size), *self.lv, self.coarse_inv, b, x, rtol, maxiter)
 
@@ -396,18 +396,28 @@ class AMGSolver:
         return self.hierarchies[0].levels if self.hierarchies else 0
 
     def solve(self, key, indptr, indices, data, b, x, rtol, maxiter):
-        """Solve A x = b in place from the initial ``x``; returns (iterations, relative residual)."""
-        if b.size < 2 * self.max_coarse:
-            from .pressure import pcg  # too small for multigrid to pay
+        """Solve A x = b in place from the initial ``x``, A in CSR form with the diagonal first
+        in each row; returns (iterations, relative residual).  See ``solve_ell``."""
+        cols, vals = csr_to_ell(indptr, indices, data)
+        return self.solve_ell(key, cols, vals, np.diff(indptr), b, x, rtol, maxiter,
+                              csr=(indptr, indices, data))
 
-            return pcg(indptr, indices, data, b, x, rtol, maxiter)
-        h = self._find(key) or self._setup(key, indptr, indices, data)
+    def solve_ell(self, key, cols, vals, counts, b, x, rtol, maxiter, csr=None):
+        """Solve A x = b in place from the initial ``x``, A in ELL form (``cols``, ``vals``,
+        ``counts`` entries per row: ``pressure.assemble_ppe_ell``); returns (iterations,
+        relative residual).  ``csr``: the same matrix in CSR form, if at hand (a setup needs
+        it; otherwise it is derived when one is due)."""
+        if b.size < 2 * self.max_coarse:
+            from .pressure import pcg_ell  # too small for multigrid to pay
+
+            return pcg_ell(cols, vals, b, x, rtol, maxiter)
+        h = self._find(key) or self._setup(key, *(csr or ell_to_csr(cols, vals, counts)))
         x0 = x.copy()
-        it, res = h.run(indptr, indices, data, b, x, rtol, maxiter)
+        it, res = h.run(cols, vals, b, x, rtol, maxiter)
         if not res <= rtol:  # a stale hierarchy may be too poor: rebuild once and retry
-            h = self._setup(key, indptr, indices, data)
+            h = self._setup(key, *(csr or ell_to_csr(cols, vals, counts)))
             x[:] = x0
-            it2, res = h.run(indptr, indices, data, b, x, rtol, maxiter)
+            it2, res = h.run(cols, vals, b, x, rtol, maxiter)
             it += it2
         if h.base_iters is None:
             h.base_iters = max(it, 1)

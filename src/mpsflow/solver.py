@@ -242,15 +242,15 @@ class Simulation:
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
         else:
-            (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
+            (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres,
              viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
                                        self.normal, *common)
             t1 = _time.perf_counter()
             sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
                                       nrow)
             key = self.ids[pressure.row_owner(row, nrow)]
-            it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
-                                      s.ppe_maxiter)
+            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
+                                          s.ppe_maxiter)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             t2 = _time.perf_counter()
             bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj,
@@ -310,17 +310,17 @@ class Simulation:
             operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
         rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
                                   s.relaxation, mixed, self.mixed_pnd_weight(dt))
-        indptr, indices, data = pressure.assemble_ppe(ps, pe, pj, w, kind, row, nrow,
-                                                      self.lc.laplacian_coef,
-                                                      s.compressibility * prm.rho / (dt * dt))
+        cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow,
+                                                       self.lc.laplacian_coef,
+                                                       s.compressibility * prm.rho / (dt * dt))
         t3 = _time.perf_counter()
         sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
         if self._use_jacobi:
-            it, res = pressure.pcg(indptr, indices, data, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+            it, res = pressure.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:
             key = self.ids[pressure.row_owner(row, nrow)]
-            it, res = self._amg.solve(key, indptr, indices, data, rhs, sol, s.ppe_rtol,
-                                      s.ppe_maxiter)
+            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
+                                          s.ppe_maxiter)
         self._after_ppe(dt, it, res, nrow, vres, viters)
         t4 = _time.perf_counter()
         bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj, dx,

@@ -112,7 +112,8 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
             l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
             beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
             diag_extra, divu, un, vn):
-    """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system."""
+    """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
+    matrix in ELL form: ``pressure.assemble_ppe_ell``)."""
     vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
                                  lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
                                  surface)
@@ -128,9 +129,9 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
     if mixed:
         operators.divergence(ps, pe, pj, dx, dy, f, u, v, 2.0 / n0, divu)
     rhs = pressure.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
-    indptr, indices, data = pressure.assemble_ppe(ps, pe, pj, w, kind, row, nrow, ppe_coef,
-                                                  diag_extra)
-    return (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres, viters)
+    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
+                                                   diag_extra)
+    return (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres, viters)
 
 
 @njit(cache=True)
@@ -154,13 +155,13 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
     """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
     (``pressure.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
-    (ps, pe, pj, dx, dy, f, row, nrow, indptr, indices, data, rhs, vres,
+    (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, _, rhs, vres,
      viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                        wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
                        coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
                        mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn)
     sol = pressure.guess_rows(p, h1, h2, guess_order, row, nrow)
-    it, res = pressure.pcg(indptr, indices, data, rhs, sol, rtol, maxiter)
+    it, res = pressure.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, 0
     bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, 2.0 / n0,
