@@ -64,6 +64,7 @@ def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
         repeats=repeats, wall_s_repeats=walls,
         threads=threads, dt=dt, viscous_substeps=sim.substeps_max, wall_s=wall,
         particle_steps_per_s=n * steps / wall, ns_per_particle_step=wall / (n * steps) * 1e9,
+        ns_per_particle_step_median=float(np.median(walls)) / (n * steps) * 1e9,
         ppe_iterations_mean=float(its.mean()), ppe_iterations_max=int(its.max()),
         amg_setups=sim._amg.setups,
         peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -84,6 +85,8 @@ def main():
     ap.add_argument("--warmup", type=int, default=1000,
                     help="steps run before timing (1000 = 0.1 s: past the start-up, where the "
                          "paper scheme's particle noise and PPE iterations have grown)")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="timed blocks of --steps steps; the best is reported, the median too")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scheme option, e.g. ppe_solver=jacobi")
     ap.add_argument("--tag", default="", help="suffix of the output file names")
@@ -93,7 +96,7 @@ def main():
     if a._one:
         case, spacing, columns = a._one.split(",")
         print(json.dumps(one(case, float(spacing), int(columns), a.steps, a.warmup, a.threads,
-                             scheme)))
+                             scheme, a.repeats)))
         return
     spacing = 2e-4
     if a.paper_case:
@@ -108,11 +111,12 @@ def main():
                    check=True, capture_output=True)
     rows = []
     hdr = (f"{'case':13s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} {'ns/p-s':>7s} "
-           f"{'PPE it':>6s} {'RSS MB':>7s}  phase shares")
+           f"{'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
     print(hdr)
     for case, cols in runs:
         cmd = [sys.executable, __file__, "--_one", f"{case},{spacing},{cols}", "--steps",
-               str(a.steps), "--warmup", str(a.warmup), "--threads", str(a.threads)]
+               str(a.steps), "--warmup", str(a.warmup), "--threads", str(a.threads),
+               "--repeats", str(a.repeats)]
         cmd += sum((["--set", s] for s in a.set), [])
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
@@ -120,7 +124,8 @@ def main():
         shares = " ".join(f"{k}={v:.2f}" for k, v in r["phase_share"].items())
         print(f"{case:13s} {r['particles']:9d} {r['steps']:5d} "
               f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
-              f"{r['ppe_iterations_mean']:6.1f} {r['peak_rss_mb']:7.0f}  {shares}", flush=True)
+              f"{r['ns_per_particle_step_median']:7.0f} {r['ppe_iterations_mean']:6.1f} "
+              f"{r['peak_rss_mb']:7.0f}  {shares}", flush=True)
     OUT.mkdir(exist_ok=True)
     name = "solver" + (f"_{a.tag}" if a.tag else "")
     (OUT / f"{name}.json").write_text(json.dumps(rows, indent=1))
