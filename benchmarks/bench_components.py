@@ -2,8 +2,9 @@
 
 Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup`` steps, then
 times each component of the next step on copies of that state, best of ``--repeats`` blocks:
-the viscous stage (operator build + explicit sub-steps), the provisional pair pass, PND, PPE
-assembly, the AMG-preconditioned CG solve, the correction and its gradient, and the whole step.
+the viscous stage (operator build + explicit sub-steps, each also alone), the provisional pair
+pass, PND, PPE assembly, the AMG-preconditioned CG solve and one of its V-cycles, the correction
+and its gradient, and the whole step.
 
     python benchmarks/bench_components.py
     python benchmarks/bench_components.py --set gradient=corrected --warmup 300
@@ -26,7 +27,7 @@ def main():
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     import numpy as np
 
-    from mpsflow import operators, pressure, stepper
+    from mpsflow import linsolve, operators, pressure, stepper
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
 
@@ -74,6 +75,15 @@ def main():
         s.lap_mode, s.wall_mode, s.l0, prm.nu, dt, nsub, s.fx, s.fy,
         s.scheme.viscosity == "implicit", s.surface), restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
+    if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
+        ell = lambda: pressure.viscous_ell_eq6(  # noqa: E731 (the production builder of Eq. 6)
+            s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
+            s.wall_mode, s.l0)
+        timed("    Eq. 6 rows straight to ELL", ell)
+        fidx, vc, vv, vd = ell()
+        uf, vf = s.u[fidx], s.v[fidx]
+        timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps(
+            vc, vv, vd, uf.copy(), vf.copy(), prm.nu, dt / nsub, nsub, s.fx, s.fy))
     reset()
     predict()
     ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
@@ -93,6 +103,12 @@ def main():
 
     timed("PPE solve (CG + AMG)", solve)
     print(f"  iterations {out['it'][0]}, relative residual {out['it'][1]:.2e}")
+    if not s._use_jacobi and s._amg.hierarchies:
+        h = s._amg.hierarchies[0]
+        fine = (cols, vals, 1.0 / vals[:, 0], *h._P0, *h._R0, np.empty(nrow))
+        z = np.empty(nrow)
+        timed(f"  one V-cycle ({h.levels} levels)",
+              lambda: linsolve._vcycle(fine, h.lv, h.coarse_inv, rhs, z))
     b = s._buf
     timed("correction", lambda: stepper.correct(
         out["x"], row, s.p, s.clip_mode, s.surface, ps, pe, pj, dx, dy, f, s.kind,
