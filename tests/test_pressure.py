@@ -43,7 +43,7 @@ def test_ppe_solvers_reach_tolerance(solver):
     A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))
     x = np.zeros(nrow)
     if solver == "jacobi":
-        it, res = pressure.pcg(ip, ind, dat, rhs, x, 1e-10, 5000)
+        it, res = pressure.pcg_ell(*pressure.csr_to_ell(ip, ind, dat), rhs, x, 1e-10, 5000)
     else:
         it, res = AMGSolver().solve(row, ip, ind, dat, rhs, x, 1e-10, 500)
     assert res <= 1e-10
@@ -153,23 +153,37 @@ def _reference_jacobi_cg(A, b, x, rtol, maxiter):
 
 
 @pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
-def test_ppe_assembled_in_ell_form_is_the_csr_matrix_and_solves_alike(case):
-    """``assemble_ppe_ell`` is ``csr_to_ell`` of ``assemble_ppe`` to the last bit (counts
-    included, and back through ``ell_to_csr``); Jacobi-CG on it is the CSR iteration to the
-    last bit (the ELL rows sum in CSR order, then the padding's zeros), and the AMG path
+def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case):
+    """``assemble_ppe_ell`` is the PPE matrix written out from the pairs (diagonal: the extra
+    term + coef w over non-dummy neighbours; off-diagonal -coef w per unknown neighbour), each
+    row in pair order after its diagonal, to the last bit; ``assemble_ppe`` is its CSR form
+    (``ell_to_csr``, the inverse of ``csr_to_ell``).  Jacobi-CG on it is the CSR iteration to
+    the last bit (the ELL rows sum in CSR order, then the padding's zeros), and the AMG path
     solves it too."""
     sim = Simulation(RunParams(case=case, spacing=5e-4, perturbation=0.15, seed=5), Scheme())
     ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
                                                        sim.nbr, sim.re, sim.Lx)
     sim.surface[:] = sim.y > sim.y[sim.kind == FLUID].max() - 1.2e-3
     row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
-    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow, 2.5, 0.1)
-    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, 2.5,
-                                                   0.1)
-    rc, rv = pressure.csr_to_ell(ip, ind, dat)
-    assert np.array_equal(cols, rc) and np.array_equal(vals, rv)
-    assert np.array_equal(counts, np.diff(ip)) and counts.min() < cols.shape[1]  # padded rows
-    for a, b in zip(pressure.ell_to_csr(cols, vals, counts), (ip, ind, dat)):
+    coef, extra = 2.5, 0.1
+    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, coef,
+                                                   extra)
+    assert counts.min() < cols.shape[1] == counts.max()  # some rows padded
+    for i in np.flatnonzero(row >= 0):
+        ri, diag, rc, rv = row[i], extra, [row[i]], []
+        for k in range(ps[i], pe[i]):
+            if sim.kind[pj[k]] != 2:
+                diag += coef * w[k]
+                if row[pj[k]] >= 0:
+                    rc.append(row[pj[k]])
+                    rv.append(-coef * w[k])
+        n = len(rc)
+        assert counts[ri] == n and vals[ri, 0] == diag
+        assert list(cols[ri, :n]) == rc and list(vals[ri, 1:n]) == rv
+        assert np.all(cols[ri, n:] == ri) and np.all(vals[ri, n:] == 0.0)
+    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow, coef, extra)
+    assert np.array_equal(np.diff(ip), counts)
+    for a, b in zip(pressure.csr_to_ell(ip, ind, dat), (cols, vals)):
         assert np.array_equal(a, b)
     A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))
     rhs = np.random.default_rng(6).standard_normal(nrow)

@@ -50,10 +50,20 @@ def row_owner(row, nrow):
     return owner
 
 
+@njit(cache=True)
+def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
+    """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first
+    (``ell_to_csr`` of ``assemble_ppe_ell``: tests, AMG setups)."""
+    return ell_to_csr(*assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra))
+
+
 @njit(cache=True, parallel=True)
-def _ppe_row_lengths(pstart, pend, pj, row, owner):
-    """Entries of each PPE row: the diagonal and one per neighbour that is an unknown."""
-    nrow = owner.shape[0]
+def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
+    """The PPE matrix in ELL form: (cols, vals, counts), row ri (particle i) = the diagonal
+    diag_extra + sum coef w_ij over non-dummy neighbours, then -coef w_ij per neighbour that is
+    an unknown, in pair order; rows of the width of the longest, padding pointing at the row
+    itself with value 0; ``counts`` the entries of each row."""
+    owner = row_owner(row, nrow)
     counts = np.empty(nrow, dtype=np.int64)
     for ri in prange(nrow):
         i = owner[ri]
@@ -62,67 +72,32 @@ def _ppe_row_lengths(pstart, pend, pj, row, owner):
             if row[pj[k]] >= 0:
                 c += 1
         counts[ri] = c
-    return counts
-
-
-@njit(cache=True, inline="always")
-def _ppe_fill_row(i, ri, p, pstart, pend, pj, w, kind, row, coef, diag_extra, indices, data):
-    """Row ri (particle i) of the PPE matrix from position p of the flat (indices, data):
-    the diagonal first, then -coef w_ij per unknown neighbour, in pair order."""
-    q = p + 1
-    diag = diag_extra
-    for k in range(pstart[i], pend[i]):
-        j = pj[k]
-        if kind[j] == DUMMY:
-            continue
-        a = coef * w[k]
-        diag += a
-        if row[j] >= 0:
-            indices[q] = row[j]
-            data[q] = -a
-            q += 1
-    indices[p] = ri
-    data[p] = diag
-
-
-@njit(cache=True, parallel=True)
-def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
-    """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first."""
-    owner = row_owner(row, nrow)
-    counts = _ppe_row_lengths(pstart, pend, pj, row, owner)
-    rowlen = np.zeros(nrow + 1, dtype=np.int64)
-    for r in range(nrow):
-        rowlen[r + 1] = rowlen[r] + counts[r]
-    nnz = rowlen[nrow]
-    indices = np.empty(nnz, dtype=np.int32)
-    data = np.empty(nnz, dtype=np.float64)
-    for ri in prange(nrow):
-        _ppe_fill_row(owner[ri], ri, rowlen[ri], pstart, pend, pj, w, kind, row, coef,
-                      diag_extra, indices, data)
-    return rowlen, indices, data
-
-
-@njit(cache=True, parallel=True)
-def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
-    """The PPE matrix of ``assemble_ppe`` straight in ELL form: (cols, vals, counts), rows of
-    the width of the longest, diagonal first, padding pointing at the row itself with value 0;
-    ``counts`` the entries of each row.  Equal to ``csr_to_ell`` of ``assemble_ppe``."""
-    owner = row_owner(row, nrow)
-    counts = _ppe_row_lengths(pstart, pend, pj, row, owner)
     width = 1
     for r in range(nrow):
         if counts[r] > width:
             width = counts[r]
-    cols = np.empty(nrow * width, dtype=np.int32)
-    vals = np.empty(nrow * width, dtype=np.float64)
+    cols = np.empty((nrow, width), dtype=np.int32)
+    vals = np.empty((nrow, width), dtype=np.float64)
     for ri in prange(nrow):
-        p = ri * width
-        _ppe_fill_row(owner[ri], ri, p, pstart, pend, pj, w, kind, row, coef, diag_extra,
-                      cols, vals)
-        for q in range(p + counts[ri], p + width):
-            cols[q] = ri
-            vals[q] = 0.0
-    return cols.reshape((nrow, width)), vals.reshape((nrow, width)), counts
+        i = owner[ri]
+        q = 1
+        diag = diag_extra
+        for k in range(pstart[i], pend[i]):
+            j = pj[k]
+            if kind[j] == DUMMY:
+                continue
+            a = coef * w[k]
+            diag += a
+            if row[j] >= 0:
+                cols[ri, q] = row[j]
+                vals[ri, q] = -a
+                q += 1
+        cols[ri, 0] = ri
+        vals[ri, 0] = diag
+        for q in range(counts[ri], width):
+            cols[ri, q] = ri
+            vals[ri, q] = 0.0
+    return cols, vals, counts
 
 
 @njit(cache=True)
@@ -348,15 +323,15 @@ def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
     compiled for that width (the row loop fully unrolled: some 15 % faster, the same sums in
     the same order); other widths the generic one."""
     m, width = cols.shape
-    cf = cols.reshape(-1)
-    vf_ = vals.reshape(-1)
+    col_flat = cols.reshape(-1)
+    val_flat = vals.reshape(-1)
     cur = np.empty(2 * m)
     nxt = np.empty(2 * m)
     for r in range(m):
         cur[2 * r] = uf[r]
         cur[2 * r + 1] = vf[r]
     for _ in range(nsub):
-        _viscous_substep(cf, vf_, diag, cur, nxt, nu, dts, fx, fy, width)
+        _viscous_substep(col_flat, val_flat, diag, cur, nxt, nu, dts, fx, fy, width)
         cur, nxt = nxt, cur
     for r in range(m):
         uf[r] = cur[2 * r]
@@ -367,7 +342,8 @@ def _make_viscous_substep(width):
     """One forward-Euler sub-step on the flat ELL rows (``width`` entries each) of the operator,
     the two velocity components interleaved in ``cur`` so each neighbour is fetched once.
     ``width`` None: the row width is the last argument (generic kernel); an int: a compile-time
-    constant (the factory's closure), which lets the compiler unroll the row."""
+    constant (the factory's closure), which lets the compiler unroll the row.  The body must
+    read ``fixed``: numba's cache tells the kernels apart by their closure values."""
     fixed = width
 
     @njit(cache=True)
@@ -455,7 +431,10 @@ def _spmv(indptr, indices, data, xv, out):
 @njit(cache=True)
 def _spmv_ell(cols, vals, xv, out):
     """out = A xv on ELL rows, each row summed in stored order (the CSR order, then the
-    padding's zeros): the CSR product to the last bit, some 30 % faster."""
+    padding's zeros): the CSR product to the last bit, some 30 % faster.  ``linsolve._ell_spmv``
+    is the same loop with ``fastmath`` (reassociated sums, for the AMG path); the two stay
+    separate functions because numba's cache keys a kernel on its code and closure values, not
+    on its compile flags, so one factory making both would share one cache entry."""
     n, width = cols.shape
     for r in range(n):
         s = 0.0
@@ -470,14 +449,6 @@ def _dot(a, b):
     for k in range(a.shape[0]):
         s += a[k] * b[k]
     return s
-
-
-@njit(cache=True)
-def pcg(indptr, indices, data, b, x, rtol, maxiter):
-    """Jacobi-preconditioned CG for the SPD CSR system A x = b (diagonal first in each row),
-    starting from ``x`` (in place): ``pcg_ell`` on the ELL form."""
-    cols, vals = csr_to_ell(indptr, indices, data)
-    return pcg_ell(cols, vals, b, x, rtol, maxiter)
 
 
 @njit(cache=True)

@@ -94,11 +94,11 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
     vf = v[fidx]
     worst = 0.0
     iters = 0
-    mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt)
+    mcols, mvals = pressure.csr_to_ell(*pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt))
     for comp in range(2):
         sol = uf if comp == 0 else vf
         rhs = sol + dt * (fx if comp == 0 else fy)
-        it, res = pressure.pcg(mip, mind, mdat, rhs, sol, 1e-12, 1000)
+        it, res = pressure.pcg_ell(mcols, mvals, rhs, sol, 1e-12, 1000)
         iters += it
         if res > worst:
             worst = res
