@@ -199,6 +199,32 @@ def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case)
     np.testing.assert_allclose(A @ x3, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
 
 
+def test_every_cached_kernel_has_a_cache_index_of_its_own():
+    """numba names a kernel's cache index by qualname and line; two kernels sharing one (the
+    width-specialised sub-steps once did) can be mis-numbered by two processes compiling on a
+    cold cache at once, and then load each other's machine code (a segfault in CI)."""
+    import importlib
+    import pkgutil
+
+    import mpsflow
+    from numba.core.registry import CPUDispatcher
+
+    kernels = {}
+    for info in pkgutil.iter_modules(mpsflow.__path__):
+        if info.name == "__main__":
+            continue
+        module = importlib.import_module(f"mpsflow.{info.name}")
+        for obj in vars(module).values():
+            if isinstance(obj, CPUDispatcher) and obj._cache._cache_file is not None:
+                kernels[id(obj)] = obj
+    assert len(kernels) > 20 and pressure._sub16 in kernels.values()
+    index = {}
+    for k in kernels.values():
+        index.setdefault(k._cache._cache_file._index_path, []).append(k.py_func)
+    shared = {path: funcs for path, funcs in index.items() if len(funcs) > 1}
+    assert not shared
+
+
 def test_ell_form_gives_the_csr_products():
     _, ip, ind, a, _ = _viscous_op()
     cols, vals = pressure.csr_to_ell(ip, ind, a)

@@ -342,11 +342,16 @@ def _make_viscous_substep(width):
     """One forward-Euler sub-step on the flat ELL rows (``width`` entries each) of the operator,
     the two velocity components interleaved in ``cur`` so each neighbour is fetched once.
     ``width`` None: the row width is the last argument (generic kernel); an int: a compile-time
-    constant (the factory's closure), which lets the compiler unroll the row.  The body must
-    read ``fixed``: numba's cache tells the kernels apart by their closure values."""
+    constant (the factory's closure), which lets the compiler unroll the row.
+
+    Each kernel gets a qualname of its own before ``njit`` sees it, hence a cache index file of
+    its own.  Sharing one (numba names the file by qualname and line) is unsafe: two processes
+    compiling on a cold cache (``snakemake -j2``) can each number a different width's kernel
+    alike, and the index then maps a width to another width's machine code, which reads past
+    the rows (a segfault in CI; ``tests/test_pressure.py::
+    test_every_cached_kernel_has_a_cache_index_of_its_own``)."""
     fixed = width
 
-    @njit(cache=True)
     def substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width_arg):
         w = width_arg if fixed is None else fixed
         m = diag.shape[0]
@@ -362,7 +367,9 @@ def _make_viscous_substep(width):
             nxt[2 * r] = cur[2 * r] + dts * (nu * (su - diag[r] * cur[2 * r]) + fx)
             nxt[2 * r + 1] = cur[2 * r + 1] + dts * (nu * (sv - diag[r] * cur[2 * r + 1]) + fy)
 
-    return substep
+    substep.__name__ = substep.__qualname__ = (
+        "viscous_substep_generic" if width is None else f"viscous_substep_width{width}")
+    return njit(cache=True)(substep)
 
 
 #: Row widths of the viscous ELL with a kernel of their own: 2D, re = 2.1 l0 gives 12 lattice
