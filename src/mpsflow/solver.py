@@ -14,6 +14,7 @@ from the Courant, body-force and dt_max limits.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import time as _time
@@ -23,6 +24,7 @@ from numba import njit
 
 from . import boundaries, operators, pressure, stepper
 from .cases import Layout, build
+from .compile_lock import compile_lock
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
 from .neighbours import neighbour_list
@@ -72,6 +74,10 @@ class Simulation:
 
     def __init__(self, params: RunParams, scheme: Scheme | None = None, progress: bool = False,
                  profile_phases: bool = False):
+        with compile_lock():  # the set-up's kernels compile or load here (compile_lock.py)
+            self._setup(params, scheme, progress, profile_phases)
+
+    def _setup(self, params, scheme, progress, profile_phases):
         self.params = params
         self.scheme = scheme or Scheme()
         self.progress = progress
@@ -362,10 +368,19 @@ class Simulation:
         t_end = prm.t_end if t_end is None else t_end
         interval = prm.output_interval if output_interval is None else output_interval
         n_out = int(round(t_end / interval))
+        first_step = contextlib.ExitStack()  # the step's kernels compile or load in the first
+        first_step.enter_context(compile_lock())  # step: one process at a time (compile_lock.py)
         rec = ProfileRecorder(self)
         rec.record(self, ppe_mean=0.0, dt=0.0)
         wall0 = _time.perf_counter()
         last_print = wall0
+        with first_step:
+            self._advance(rec, t_end, interval, n_out, max_steps, wall0, last_print, first_step)
+        self.wall_time = _time.perf_counter() - wall0
+        return rec
+
+    def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, last_print, first_step):
+        """run()'s loop over output intervals; releases ``first_step`` after the first step."""
         for k in range(1, n_out + 1):
             dt, steps, nsub = self.choose_dt(interval)
             self.dt_used.append(dt)
@@ -391,6 +406,7 @@ class Simulation:
                     self.dt_used.append(dt)
                     continue
                 left -= 1
+                first_step.close()
                 if max_steps is not None and self.step_count >= max_steps:
                     break
             self.time = t_target if max_steps is None else self.time
@@ -406,8 +422,6 @@ class Simulation:
                 print(f"[mpsflow] t = {self.time:.4g} / {t_end:g} s, step {self.step_count}, "
                       f"{rate:.0f} steps/s, about {left:.0f} s left", file=sys.stderr, flush=True)
                 last_print = now
-        self.wall_time = _time.perf_counter() - wall0
-        return rec
 
     def stats(self):
         it = np.asarray(self.ppe_iters) if self.ppe_iters else np.zeros(1)
