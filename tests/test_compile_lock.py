@@ -48,3 +48,13 @@ def test_a_run_holds_the_lock_for_its_set_up_and_first_step_only(monkeypatch):
     assert sims[0].step_count > 2
     # the set-up (before any step), then the initial record and step 1, released after it
     assert events == [("enter", None), ("exit", None), ("enter", 0), ("exit", 1)]
+
+
+def test_a_lock_file_that_cannot_be_made_leaves_the_lock_a_no_op(monkeypatch, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setattr(cl, "lock_path", lambda: str(blocker / "sub" / "x.lock"))
+    ran = []
+    with cl.compile_lock():
+        ran.append(True)
+    assert ran == [True] and not (blocker.parent / "sub").exists()

@@ -12,10 +12,14 @@ that loading takes.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import tempfile
 import threading
+
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): no lock, numba's behaviour as it is
+    fcntl = None
 
 _depth = 0  # re-entrant within a process: flock on a second descriptor would deadlock
 _guard = threading.Lock()
@@ -32,22 +36,23 @@ def lock_path() -> str:
 @contextlib.contextmanager
 def compile_lock():
     """Hold an exclusive ``flock`` on ``lock_path()`` for the block (no-op where the file
-    cannot be opened, e.g. a read-only install without a cache)."""
+    cannot be opened or locked, e.g. a read-only install, or a file system without locks)."""
     global _depth
     with _guard:
         outer = _depth == 0
         _depth += 1
     fd = None
     try:
-        if outer:
+        if outer and fcntl is not None:
             path = lock_path()
             try:
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-            except OSError:
-                fd = None
-            if fd is not None:
                 fcntl.flock(fd, fcntl.LOCK_EX)
+            except OSError:
+                if fd is not None:
+                    os.close(fd)
+                fd = None
         yield
     finally:
         if fd is not None:
