@@ -231,9 +231,8 @@ def test_ell_form_gives_the_csr_products():
     assert cols.shape[1] == np.diff(ip).max()
     x = np.random.default_rng(1).standard_normal(ip.size - 1)
     ref = sp.csr_matrix((a, ind, ip), shape=(ip.size - 1,) * 2) @ x
-    from mpsflow.linsolve import _ell_spmv
     out = np.empty_like(x)
-    _ell_spmv(cols, vals, x, out)
+    pressure.ell_product_fast(cols, vals, x, out)
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
 
 

@@ -26,17 +26,7 @@ import numpy as np
 from numba import njit
 from scipy.sparse import diags as sp_diags
 
-from .pressure import _dot, _spmv, csr_to_ell, ell_to_csr
-
-
-@njit(cache=True, fastmath=True)
-def _ell_spmv(cols, vals, x, out):
-    n, width = cols.shape
-    for i in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[i, k] * x[cols[i, k]]
-        out[i] = s
+from .pressure import _dot, _spmv, csr_to_ell, ell_product_fast, ell_to_csr
 
 
 @njit(cache=True, fastmath=True)
@@ -192,7 +182,7 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     it = 0
     while it < maxiter:
         it += 1
-        _ell_spmv(cols, vals, p, q)
+        ell_product_fast(cols, vals, p, q)
         alpha = rz / _dot(p, q)
         for k in range(n):
             x[k] += alpha * p[k]

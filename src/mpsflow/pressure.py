@@ -338,18 +338,26 @@ def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
         vf[r] = cur[2 * r + 1]
 
 
+def cached_kernel(py_func, name, **flags):
+    """``njit(cache=True, **flags)`` of a factory-made function, renamed ``name`` first.
+
+    numba names a kernel's cache index file by qualname and line, so kernels made by one
+    factory would share an index.  That is unsafe: two processes compiling on a cold cache
+    (``snakemake -j2``) can each give a different kernel the same entry number, and the index
+    then maps a kernel to another's machine code (a segfault in CI: the viscous sub-steps of
+    one row width running another width's code).  A name of its own gives each kernel an index
+    of its own (``tests/test_pressure.py::test_every_cached_kernel_has_a_cache_index_of_its_own``).
+    """
+    py_func.__name__ = py_func.__qualname__ = name
+    return njit(cache=True, **flags)(py_func)
+
+
 def _make_viscous_substep(width):
     """One forward-Euler sub-step on the flat ELL rows (``width`` entries each) of the operator,
     the two velocity components interleaved in ``cur`` so each neighbour is fetched once.
     ``width`` None: the row width is the last argument (generic kernel); an int: a compile-time
-    constant (the factory's closure), which lets the compiler unroll the row.
-
-    Each kernel gets a qualname of its own before ``njit`` sees it, hence a cache index file of
-    its own.  Sharing one (numba names the file by qualname and line) is unsafe: two processes
-    compiling on a cold cache (``snakemake -j2``) can each number a different width's kernel
-    alike, and the index then maps a width to another width's machine code, which reads past
-    the rows (a segfault in CI; ``tests/test_pressure.py::
-    test_every_cached_kernel_has_a_cache_index_of_its_own``)."""
+    constant (the factory's closure), which lets the compiler unroll the row.  Each width's
+    kernel has a name, so a cache index, of its own (``cached_kernel``)."""
     fixed = width
 
     def substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width_arg):
@@ -367,9 +375,8 @@ def _make_viscous_substep(width):
             nxt[2 * r] = cur[2 * r] + dts * (nu * (su - diag[r] * cur[2 * r]) + fx)
             nxt[2 * r + 1] = cur[2 * r + 1] + dts * (nu * (sv - diag[r] * cur[2 * r + 1]) + fy)
 
-    substep.__name__ = substep.__qualname__ = (
-        "viscous_substep_generic" if width is None else f"viscous_substep_width{width}")
-    return njit(cache=True)(substep)
+    return cached_kernel(substep, "viscous_substep_generic" if width is None
+                         else f"viscous_substep_width{width}")
 
 
 #: Row widths of the viscous ELL with a kernel of their own: 2D, re = 2.1 l0 gives 12 lattice
@@ -435,19 +442,25 @@ def _spmv(indptr, indices, data, xv, out):
         out[r] = s
 
 
-@njit(cache=True)
-def _spmv_ell(cols, vals, xv, out):
-    """out = A xv on ELL rows, each row summed in stored order (the CSR order, then the
-    padding's zeros): the CSR product to the last bit, some 30 % faster.  ``linsolve._ell_spmv``
-    is the same loop with ``fastmath`` (reassociated sums, for the AMG path); the two stay
-    separate functions because numba's cache keys a kernel on its code and closure values, not
-    on its compile flags, so one factory making both would share one cache entry."""
-    n, width = cols.shape
-    for r in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[r, k] * xv[cols[r, k]]
-        out[r] = s
+def _make_ell_product(fastmath):
+    """out = A xv on ELL rows.  ``fastmath`` False: each row summed in stored order (the CSR
+    order, then the padding's zeros), the CSR product to the last bit and some 30 % faster
+    (``_spmv_ell``: Jacobi-CG); True: sums reassociated (``ell_product_fast``: the AMG path)."""
+
+    def product(cols, vals, xv, out):
+        n, width = cols.shape
+        for r in range(n):
+            s = 0.0
+            for k in range(width):
+                s += vals[r, k] * xv[cols[r, k]]
+            out[r] = s
+
+    return cached_kernel(product, "ell_product_fast" if fastmath else "ell_product_exact",
+                         fastmath=fastmath)
+
+
+_spmv_ell = _make_ell_product(False)
+ell_product_fast = _make_ell_product(True)
 
 
 @njit(cache=True)

@@ -368,19 +368,20 @@ class Simulation:
         t_end = prm.t_end if t_end is None else t_end
         interval = prm.output_interval if output_interval is None else output_interval
         n_out = int(round(t_end / interval))
-        first_step = contextlib.ExitStack()  # the step's kernels compile or load in the first
-        first_step.enter_context(compile_lock())  # step: one process at a time (compile_lock.py)
-        rec = ProfileRecorder(self)
-        rec.record(self, ppe_mean=0.0, dt=0.0)
-        wall0 = _time.perf_counter()
-        last_print = wall0
-        with first_step:
-            self._advance(rec, t_end, interval, n_out, max_steps, wall0, last_print, first_step)
+        # the step's kernels compile or load in the initial record and the first step: one
+        # process at a time (compile_lock.py); released after the first step, or on an error
+        with contextlib.ExitStack() as first_step:
+            first_step.enter_context(compile_lock())
+            rec = ProfileRecorder(self)
+            rec.record(self, ppe_mean=0.0, dt=0.0)
+            wall0 = _time.perf_counter()
+            self._advance(rec, t_end, interval, n_out, max_steps, wall0, first_step)
         self.wall_time = _time.perf_counter() - wall0
         return rec
 
-    def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, last_print, first_step):
-        """run()'s loop over output intervals; releases ``first_step`` after the first step."""
+    def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, first_step):
+        """run()'s loop over output intervals; closes ``first_step`` after the first step."""
+        last_print = wall0
         for k in range(1, n_out + 1):
             dt, steps, nsub = self.choose_dt(interval)
             self.dt_used.append(dt)
