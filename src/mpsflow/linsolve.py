@@ -35,7 +35,7 @@ def _ell_residual(cols, vals, x, b, out):
     for i in range(n):
         s = 0.0
         for k in range(width):
-            s += vals[i, k] * x[cols[i, k]]
+            s += vals[i, k] * x[np.uint64(cols[i, k])]
         out[i] = b[i] - s
 
 
@@ -44,7 +44,7 @@ def _gs_row(cols, vals, inv, x, b, i):
     width = cols.shape[1]
     s = 0.0
     for k in range(1, width):
-        s += vals[i, k] * x[cols[i, k]]
+        s += vals[i, k] * x[np.uint64(cols[i, k])]
     x[i] = (b[i] - s) * inv[i]
 
 

@@ -26,6 +26,14 @@ from .kernels import DUMMY, FLUID
 from .neighbours import periodic_dx
 from .operators import WALLV_ZERO, wall_image_heights
 
+#: Gathered indices (a neighbour's column, ``x[cols[k]]``) are cast to unsigned in the hot
+#: loops: numba wraps a signed index around (x[-1] is the last element), which costs three
+#: instructions per gathered element, and the compiler cannot prove a loaded index is >= 0.
+#: Indices here are never negative, so the cast changes no result: the viscous sub-steps ran
+#: 11.5 -> 9.0 ns per row of 16 (``benchmarks/bench_components.py`` has the figures).
+_ONE = np.uint64(1)
+_TWO = np.uint64(2)
+
 
 @njit(cache=True)
 def unknown_rows(kind, surface):
@@ -368,10 +376,10 @@ def _make_viscous_substep(width):
             sv = 0.0
             b = r * w
             for k in range(w):
-                c = 2 * cols[b + k]
+                c = _TWO * np.uint64(cols[b + k])
                 a = vals[b + k]
                 su += a * cur[c]
-                sv += a * cur[c + 1]
+                sv += a * cur[c + _ONE]
             nxt[2 * r] = cur[2 * r] + dts * (nu * (su - diag[r] * cur[2 * r]) + fx)
             nxt[2 * r + 1] = cur[2 * r + 1] + dts * (nu * (sv - diag[r] * cur[2 * r + 1]) + fy)
 
@@ -438,7 +446,7 @@ def _spmv(indptr, indices, data, xv, out):
     for r in range(indptr.shape[0] - 1):
         s = 0.0
         for k in range(indptr[r], indptr[r + 1]):
-            s += data[k] * xv[indices[k]]
+            s += data[k] * xv[np.uint64(indices[k])]
         out[r] = s
 
 
@@ -452,7 +460,7 @@ def _make_ell_product(fastmath):
         for r in range(n):
             s = 0.0
             for k in range(width):
-                s += vals[r, k] * xv[cols[r, k]]
+                s += vals[r, k] * xv[np.uint64(cols[r, k])]
             out[r] = s
 
     return cached_kernel(product, "ell_product_fast" if fastmath else "ell_product_exact",
