@@ -43,7 +43,7 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
             xi = x[i]
             yi = y[i]
             for k in range(start[i], start[i + 1]):
-                j = nbr[k]
+                j = np.uint64(nbr[k])  # unsigned: no negative-index wraparound per gather (pressure.py, _ONE)
                 ddx = periodic_dx(x[j] - xi, Lx)
                 ddy = y[j] - yi
                 d2 = ddx * ddx + ddy * ddy
@@ -254,7 +254,7 @@ def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
         ref = phi[i]
         if mode == GRAD_PMIN:
             for k in range(pstart[i], pend[i]):
-                j = pj[k]
+                j = np.uint64(pj[k])
                 if kind[j] != DUMMY and phi[j] < ref:
                     ref = phi[j]
         sx = 0.0
@@ -263,7 +263,7 @@ def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
         mxy = 0.0
         myy = 0.0
         for k in range(pstart[i], pend[i]):
-            j = pj[k]
+            j = np.uint64(pj[k])
             if kind[j] == DUMMY:
                 continue
             fk = f[k]
@@ -291,7 +291,7 @@ def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
     for i in prange(u.shape[0]):
         s = 0.0
         for k in range(pstart[i], pend[i]):
-            j = pj[k]
+            j = np.uint64(pj[k])
             s += ((u[j] - u[i]) * dx[k] + (v[j] - v[i]) * dy[k]) * f[k]
         out[i] = d_over_n0 * s
 

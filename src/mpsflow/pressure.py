@@ -77,7 +77,7 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
         i = owner[ri]
         c = 1
         for k in range(pstart[i], pend[i]):
-            if row[pj[k]] >= 0:
+            if row[np.uint64(pj[k])] >= 0:
                 c += 1
         counts[ri] = c
     width = 1
@@ -91,7 +91,7 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
         q = 1
         diag = diag_extra
         for k in range(pstart[i], pend[i]):
-            j = pj[k]
+            j = np.uint64(pj[k])
             if kind[j] == DUMMY:
                 continue
             a = coef * w[k]
@@ -171,7 +171,7 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
         i = fidx[rr]
         cnt = 0
         for k in range(pstart[i], pend[i]):
-            if row[pj[k]] >= 0:
+            if row[np.uint64(pj[k])] >= 0:
                 cnt += 1
         rowlen[rr + 1] = cnt
     for rr in range(m):
@@ -184,7 +184,7 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
         q = rowlen[rr]
         d = 0.0
         for k in range(pstart[i], pend[i]):
-            j = pj[k]
+            j = np.uint64(pj[k])
             wk = scale * c[k]
             d += wk
             if kind[j] == FLUID:
@@ -220,7 +220,7 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
         q = rr * cap
         d = 0.0
         for k in range(start[i], start[i + 1]):
-            j = nbr[k]
+            j = np.uint64(nbr[k])
             ddx = periodic_dx(x[j] - xi, Lx)
             ddy = y[j] - yi
             d2 = ddx * ddx + ddy * ddy
