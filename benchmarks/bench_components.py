@@ -76,14 +76,14 @@ def main():
         s.scheme.viscosity == "implicit", s.surface), restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
     if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
-        ell = lambda: pressure.viscous_ell_eq6(  # noqa: E731 (the production builder of Eq. 6)
+        build = lambda: pressure.viscous_groups_eq6(  # noqa: E731 (the production builder)
             s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
             s.wall_mode, s.l0)
-        timed("    Eq. 6 rows straight to ELL", ell)
-        fidx, vc, vv, vd = ell()
+        timed("    Eq. 6 rows grouped by width", build)
+        fidx, groups, vd = build()
         uf, vf = s.u[fidx], s.v[fidx]
-        timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps(
-            vc, vv, vd, uf.copy(), vf.copy(), prm.nu, dt / nsub, nsub, s.fx, s.fy))
+        timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps_grouped(
+            groups, vd, uf.copy(), vf.copy(), prm.nu, dt / nsub, nsub, s.fx, s.fy))
     reset()
     predict()
     ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]

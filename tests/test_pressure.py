@@ -268,6 +268,14 @@ def test_width_specialised_substeps_match_the_csr_euler_steps(pad):
     nu, dts, nsub, fx, fy = 1e-3, 2e-5, 3, 0.7, -9.8
     u, v = u0.copy(), v0.copy()
     pressure.explicit_viscous_substeps(cols, vals, d, u, v, nu, dts, nsub, fx, fy)
+    ru, rv = _csr_euler_steps(ip, ind, a, d, u0, v0, nu, dts, nsub, fx, fy)
+    assert cols.shape[1] in pressure.SUBSTEP_WIDTHS or pad == 8
+    assert np.array_equal(u, ru) and np.array_equal(v, rv)
+
+
+def _csr_euler_steps(ip, ind, a, d, u0, v0, nu, dts, nsub, fx, fy):
+    """Forward-Euler sub-steps written out with the CSR operator (the reference)."""
+    m = d.size
     ru, rv = u0.copy(), v0.copy()
     for _ in range(nsub):
         nu_, nv_ = np.empty(m), np.empty(m)
@@ -279,7 +287,43 @@ def test_width_specialised_substeps_match_the_csr_euler_steps(pad):
             nu_[r] = ru[r] + dts * (nu * (su - d[r] * ru[r]) + fx)
             nv_[r] = rv[r] + dts * (nu * (sv - d[r] * rv[r]) + fy)
         ru, rv = nu_, nv_
-    assert cols.shape[1] in pressure.SUBSTEP_WIDTHS or pad == 8
+    return ru, rv
+
+
+def test_width_groups_hold_every_row_once_with_its_entries_in_order():
+    """Rows of 0 .. 22 entries (beyond the widest kernel): each row in the group of its width,
+    groups by increasing width and rows in increasing order, the entries as in the source."""
+    rng = np.random.default_rng(7)
+    count = rng.integers(0, 23, 300)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]]) + 5  # entries need not start at 0
+    col_src = rng.integers(0, 300, count.sum() + 5).astype(np.int32)
+    val_src = rng.standard_normal(count.sum() + 5)
+    rows, row_start, width, cols, vals, entry_start = pressure.width_groups(
+        col_src, val_src, first, count)
+    assert np.array_equal(np.sort(rows), np.arange(300))
+    assert np.array_equal(width, np.unique(count)) and np.all(np.diff(width) > 0)
+    for g, w in enumerate(width):
+        members = rows[row_start[g]:row_start[g + 1]]
+        assert np.array_equal(members, np.flatnonzero(count == w))
+        for t, i in enumerate(members):
+            e = entry_start[g] + t * w
+            assert np.array_equal(cols[e:e + w], col_src[first[i]:first[i] + w])
+            assert np.array_equal(vals[e:e + w], val_src[first[i]:first[i] + w])
+
+
+def test_grouped_substeps_match_the_csr_euler_steps():
+    """The production sub-steps (rows grouped by width, no padding) on a disordered operator,
+    whose rows have many widths, give the CSR Euler steps to the last bit."""
+    _, ip, ind, a, d = _viscous_op(perturbation=0.2)
+    widths = np.diff(ip)
+    assert np.unique(widths).size >= 4
+    groups = pressure.width_groups(ind, a, ip[:-1], widths)
+    rng = np.random.default_rng(5)
+    u0, v0 = rng.standard_normal(d.size), rng.standard_normal(d.size)
+    args = (1e-3, 2e-5, 4, 0.7, -9.8)
+    u, v = u0.copy(), v0.copy()
+    pressure.explicit_viscous_substeps_grouped(groups, d, u, v, *args)
+    ru, rv = _csr_euler_steps(ip, ind, a, d, u0, v0, *args)
     assert np.array_equal(u, ru) and np.array_equal(v, rv)
 
 
@@ -307,6 +351,15 @@ def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wal
                                                       sim.l0)
     ref_cols, ref_vals = pressure.csr_to_ell(ref[1], ref[2], ref[3])
     for a, b in ((fidx, ref[0]), (cols, ref_cols), (vals, ref_vals), (diag, ref[4])):
+        assert np.array_equal(a, b)
+    # and so is its grouping by row width (the production form)
+    fidx, groups, diag = pressure.viscous_groups_eq6(sim.x, sim.y, sim.kind, sim.start,
+                                                     sim.nbr, sim.re, sim.Lx, sim.lap_coef,
+                                                     sim.plane, sim.normal, sim.wall_mode,
+                                                     sim.l0)
+    ip = ref[1]
+    ref_groups = pressure.width_groups(ref[2], ref[3], ip[:-1], ip[1:] - ip[:-1])
+    for a, b in zip((fidx, diag) + tuple(groups), (ref[0], ref[4]) + tuple(ref_groups)):
         assert np.array_equal(a, b)
 
 

@@ -274,6 +274,16 @@ def viscous_ell_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_m
 
 
 @njit(cache=True)
+def viscous_groups_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
+    """``viscous_operator_eq6`` as ``width_groups`` of its rows, for the explicit sub-steps:
+    (fidx, groups, diag) (no CSR in between)."""
+    fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
+                                                 normal, wall_mode, l0)
+    first = np.arange(fidx.shape[0]) * cap
+    return fidx, width_groups(tcol, tval, first, cnt), diag
+
+
+@njit(cache=True)
 def csr_to_ell(indptr, indices, data):
     """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
     the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
@@ -324,26 +334,91 @@ def monotone_substeps(dt, nu, indptr, a, diag):
 
 
 @njit(cache=True)
-def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
+def width_groups(col_src, val_src, first, count):
+    """The rows of a sparse operator grouped by their number of entries, for the explicit
+    sub-steps: ``(rows, row_start, width, cols, vals, entry_start)``.  Group g holds the rows
+    ``rows[row_start[g]:row_start[g + 1]]`` (in increasing order), each of exactly ``width[g]``
+    entries, stored one row after the other in ``cols`` / ``vals`` from ``entry_start[g]`` on;
+    row i's entries are the ``count[i]`` from ``first[i]`` on, in their order.  Unlike the
+    padded ELL form (``_pack_ell``) no row carries padding: in the paper's runs rows hold 9-16
+    fluid neighbours, 13.8 on average against the 16 of the longest."""
+    n = count.shape[0]
+    wmax = 0
+    for i in range(n):
+        if count[i] > wmax:
+            wmax = count[i]
+    rows_of = np.zeros(wmax + 1, dtype=np.int64)
+    for i in range(n):
+        rows_of[count[i]] += 1
+    ng = 0
+    for w in range(wmax + 1):
+        if rows_of[w] > 0:
+            ng += 1
+    width = np.empty(ng, dtype=np.int64)
+    row_start = np.zeros(ng + 1, dtype=np.int64)
+    entry_start = np.zeros(ng + 1, dtype=np.int64)
+    slot = np.full(wmax + 1, -1, dtype=np.int64)
+    g = 0
+    for w in range(wmax + 1):
+        if rows_of[w] > 0:
+            width[g] = w
+            slot[w] = g
+            row_start[g + 1] = row_start[g] + rows_of[w]
+            entry_start[g + 1] = entry_start[g] + rows_of[w] * w
+            g += 1
+    rows = np.empty(n, dtype=np.int64)
+    cols = np.empty(entry_start[ng], dtype=np.int32)
+    vals = np.empty(entry_start[ng], dtype=np.float64)
+    fill = row_start[:ng].copy()
+    for i in range(n):
+        g = slot[count[i]]
+        t = fill[g]
+        fill[g] += 1
+        rows[t] = i
+        e = entry_start[g] + (t - row_start[g]) * width[g]
+        k0 = first[i]
+        for k in range(count[i]):
+            cols[e + k] = col_src[k0 + k]
+            vals[e + k] = val_src[k0 + k]
+    return rows, row_start, width, cols, vals, entry_start
+
+
+@njit(cache=True)
+def explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, fy):
     """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place) with
-    the operator in ELL form (cols, vals: ``csr_to_ell`` of ``viscous_operator``'s arrays, or
-    ``viscous_ell_eq6``) and its diag.  Rows of the widths in ``SUBSTEP_WIDTHS`` take a kernel
-    compiled for that width (the row loop fully unrolled: some 15 % faster, the same sums in
-    the same order); other widths the generic one."""
-    m, width = cols.shape
-    col_flat = cols.reshape(-1)
-    val_flat = vals.reshape(-1)
+    the operator as ``width_groups`` of its rows and its diag.  Each group runs the kernel
+    compiled for its width (``SUBSTEP_WIDTHS``; the row loop fully unrolled, some 15 % faster
+    than a loop of run-time length), other widths the generic one; the sums are those of the
+    CSR operator, term by term in the same order."""
+    rows, row_start, width, cols, vals, entry_start = groups
+    m = diag.shape[0]
     cur = np.empty(2 * m)
     nxt = np.empty(2 * m)
     for r in range(m):
         cur[2 * r] = uf[r]
         cur[2 * r + 1] = vf[r]
     for _ in range(nsub):
-        _viscous_substep(col_flat, val_flat, diag, cur, nxt, nu, dts, fx, fy, width)
+        for g in range(width.shape[0]):
+            _viscous_substep(cols[entry_start[g]:entry_start[g + 1]],
+                             vals[entry_start[g]:entry_start[g + 1]],
+                             rows[row_start[g]:row_start[g + 1]], diag, cur, nxt, nu, dts, fx,
+                             fy, width[g])
         cur, nxt = nxt, cur
     for r in range(m):
         uf[r] = cur[2 * r]
         vf[r] = cur[2 * r + 1]
+
+
+@njit(cache=True)
+def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
+    """``explicit_viscous_substeps_grouped`` with the operator in padded ELL form (cols, vals:
+    ``csr_to_ell`` of ``viscous_operator``'s arrays): every row at the full width, the padding
+    adding zeros."""
+    m, w = cols.shape
+    first = np.arange(m) * w
+    count = np.full(m, w, dtype=np.int64)
+    groups = width_groups(cols.reshape(-1), vals.reshape(-1), first, count)
+    explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, fy)
 
 
 def cached_kernel(py_func, name, **flags):
@@ -361,63 +436,77 @@ def cached_kernel(py_func, name, **flags):
 
 
 def _make_viscous_substep(width):
-    """One forward-Euler sub-step on the flat ELL rows (``width`` entries each) of the operator,
-    the two velocity components interleaved in ``cur`` so each neighbour is fetched once.
-    ``width`` None: the row width is the last argument (generic kernel); an int: a compile-time
-    constant (the factory's closure), which lets the compiler unroll the row.  Each width's
-    kernel has a name, so a cache index, of its own (``cached_kernel``)."""
+    """One forward-Euler sub-step of the rows ``rows`` (``width`` entries each, stored one row
+    after the other in ``cols`` / ``vals``: a group of ``width_groups``), the two velocity
+    components interleaved in ``cur`` so each neighbour is fetched once.  ``width`` None: the
+    row width is the last argument (generic kernel); an int: a compile-time constant (the
+    factory's closure), which lets the compiler unroll the row.  Each width's kernel has a
+    name, so a cache index, of its own (``cached_kernel``)."""
     fixed = width
 
-    def substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width_arg):
+    def substep(cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width_arg):
         w = width_arg if fixed is None else fixed
-        m = diag.shape[0]
-        for r in range(m):
+        for t in range(rows.shape[0]):
+            r = np.uint64(rows[t])
             su = 0.0
             sv = 0.0
-            b = r * w
+            b = t * w
             for k in range(w):
                 c = _TWO * np.uint64(cols[b + k])
                 a = vals[b + k]
                 su += a * cur[c]
                 sv += a * cur[c + _ONE]
-            nxt[2 * r] = cur[2 * r] + dts * (nu * (su - diag[r] * cur[2 * r]) + fx)
-            nxt[2 * r + 1] = cur[2 * r + 1] + dts * (nu * (sv - diag[r] * cur[2 * r + 1]) + fy)
+            iu = _TWO * r
+            ui = cur[iu]
+            vi = cur[iu + _ONE]
+            nxt[iu] = ui + dts * (nu * (su - diag[r] * ui) + fx)
+            nxt[iu + _ONE] = vi + dts * (nu * (sv - diag[r] * vi) + fy)
 
     return cached_kernel(substep, "viscous_substep_generic" if width is None
                          else f"viscous_substep_width{width}")
 
 
-#: Row widths of the viscous ELL with a kernel of their own: 2D, re = 2.1 l0 gives 12 lattice
-#: neighbours and rows of 13-17 in the paper's runs; larger re_factor use the generic kernel.
-SUBSTEP_WIDTHS = (12, 13, 14, 15, 16, 17, 18, 19, 20)
+#: Row widths of the viscous operator with a kernel of their own: 2D, re = 2.1 l0 gives 12
+#: lattice neighbours and rows of 9-16 in the paper's runs (fewer at a free surface); other
+#: widths use the generic kernel.
+SUBSTEP_WIDTHS = (8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20)
 _sub_generic = _make_viscous_substep(None)
-_sub12, _sub13, _sub14, _sub15, _sub16, _sub17, _sub18, _sub19, _sub20 = (
-    _make_viscous_substep(w) for w in SUBSTEP_WIDTHS)
+(_sub8, _sub9, _sub10, _sub11, _sub12, _sub13, _sub14, _sub15, _sub16, _sub17, _sub18, _sub19,
+ _sub20) = (_make_viscous_substep(w) for w in SUBSTEP_WIDTHS)
 
 
 @njit(cache=True)
-def _viscous_substep(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width):
+def _viscous_substep(cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width):
     """The sub-step kernel for this row width (``SUBSTEP_WIDTHS``) or the generic one."""
+    a = (cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width)
     if width == 12:
-        _sub12(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
-    elif width == 13:
-        _sub13(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
-    elif width == 14:
-        _sub14(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
-    elif width == 15:
-        _sub15(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub12(*a)
     elif width == 16:
-        _sub16(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub16(*a)
+    elif width == 14:
+        _sub14(*a)
+    elif width == 15:
+        _sub15(*a)
+    elif width == 13:
+        _sub13(*a)
+    elif width == 11:
+        _sub11(*a)
+    elif width == 10:
+        _sub10(*a)
+    elif width == 9:
+        _sub9(*a)
+    elif width == 8:
+        _sub8(*a)
     elif width == 17:
-        _sub17(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub17(*a)
     elif width == 18:
-        _sub18(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub18(*a)
     elif width == 19:
-        _sub19(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub19(*a)
     elif width == 20:
-        _sub20(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub20(*a)
     else:
-        _sub_generic(cols, vals, diag, cur, nxt, nu, dts, fx, fy, width)
+        _sub_generic(*a)
 
 
 @njit(cache=True)

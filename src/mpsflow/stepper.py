@@ -75,16 +75,17 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
     relative residual, its total iterations); explicit: (0, nsub)."""
     if not implicit:
-        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: straight into ELL rows
-            fidx, cols, vals, d = pressure.viscous_ell_eq6(x, y, kind, start, nbr, re, Lx,
-                                                           lap_coef, plane, normal, wall_mode, l0)
+        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
+            fidx, groups, d = pressure.viscous_groups_eq6(x, y, kind, start, nbr, re, Lx,
+                                                          lap_coef, plane, normal, wall_mode, l0)
         else:
             fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
                                                  lap_coef, lap_mode, wall_mode, l0, surface)
-            cols, vals = pressure.csr_to_ell(ip, ind, a)
+            groups = pressure.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
         uf = u[fidx]
         vf = v[fidx]
-        pressure.explicit_viscous_substeps(cols, vals, d, uf, vf, nu, dt / nsub, nsub, fx, fy)
+        pressure.explicit_viscous_substeps_grouped(groups, d, uf, vf, nu, dt / nsub, nsub, fx,
+                                                   fy)
         u[fidx] = uf
         v[fidx] = vf
         return 0.0, nsub
