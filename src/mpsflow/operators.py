@@ -19,7 +19,7 @@ GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
 WALLV_ZERO, WALLV_MIRROR = 0, 1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def active_pairs(x, y, kind, start, nbr, re, Lx):
     """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.
 
@@ -27,13 +27,21 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
     rows, partly filled); dx, dy is r_j - r_i (minimum image in x), r its length, w the kernel of
     Eq. 3 and f = w / r^2 (the gradient and divergence weight).
     """
+    return pair_geometry(x, y, kind, start, nbr, re, Lx, True)
+
+
+@njit(cache=True, parallel=True)
+def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
+    """``active_pairs``, with r only if ``with_r`` (else an empty array).  The paper's scheme
+    needs no r after the pass (only the collision model and the higher-order Laplacian do), and
+    not writing it saves 8 bytes per Verlet slot of memory traffic in every step."""
     n = x.shape[0]
     re2 = re * re
     m = nbr.shape[0]
     pj = np.empty(m, dtype=np.int32)
     dx = np.empty(m)
     dy = np.empty(m)
-    r = np.empty(m)
+    r = np.empty(m if with_r else 0)
     w = np.empty(m)
     f = np.empty(m)
     pend = np.empty(n, dtype=np.int64)
@@ -52,7 +60,8 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
                     pj[p] = j
                     dx[p] = ddx
                     dy[p] = ddy
-                    r[p] = rr
+                    if with_r:
+                        r[p] = rr
                     wk = re / rr - 1.0
                     w[p] = wk
                     f[p] = wk / d2

@@ -119,11 +119,13 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
                                  lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
                                  surface)
     _move(x, y, u, v, kind, dt)
-    ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
+                                                         collision)
     if collision:
         operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
                             vn)
-        ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
+                                                             False)
     operators.particle_number_density(ps, pe, w, kind, pnd, count)
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
     row, nrow = pressure.unknown_rows(kind, surface)
