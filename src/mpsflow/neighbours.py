@@ -103,12 +103,14 @@ def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
                 jx = (ix + dxc) % ncx
                 c = jy * ncx + jx
                 for k in range(start[c], start[c + 1]):
-                    j = order[k]
+                    # every candidate goes to the next free slot, which only a neighbour keeps
+                    # (p advances): no branch to mispredict, about 6 in 10 candidates being
+                    # rejected in no order the processor can predict
+                    j = np.uint64(order[k])
                     dx = periodic_dx(x[j] - xi, Lx)
                     dy = y[j] - yi
-                    if dx * dx + dy * dy < c2 and j != i:
-                        tmp[p] = j
-                        p += 1
+                    tmp[p] = j
+                    p += (dx * dx + dy * dy < c2) & (j != i)
         counts[i + 1] = p - i * cap
     for i in range(n):
         counts[i + 1] += counts[i]
