@@ -94,6 +94,7 @@ def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
         ix, iy = ci % ncx, ci // ncx
         xi = x[i]
         yi = y[i]
+        iu = np.uint64(i)  # compared with the unsigned j below: both unsigned, no float compare
         p = i * cap
         for dyc in range(-1, 2):
             jy = iy + dyc
@@ -110,7 +111,7 @@ def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
                     dx = periodic_dx(x[j] - xi, Lx)
                     dy = y[j] - yi
                     tmp[p] = j
-                    p += (dx * dx + dy * dy < c2) & (j != i)
+                    p += (dx * dx + dy * dy < c2) & (j != iu)
         counts[i + 1] = p - i * cap
     for i in range(n):
         counts[i + 1] += counts[i]
