@@ -142,3 +142,20 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
         out[mode] = np.abs(lu[first]).max()
     assert out["mirror"] < 1e-9 * 2.0 / 1e-3
     assert out["zero"] > 1.0
+
+
+def test_pair_geometry_without_r_is_active_pairs(jittered):
+    """The production pair pass (no r) gives the pairs, dx, dy, w and f of ``active_pairs`` to
+    the last bit, and r = |r_j - r_i| where it is asked for."""
+    L = jittered
+    full = operators.active_pairs(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx)
+    slim = operators.pair_geometry(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx, False)
+    assert slim[5].size == 0
+    ps, pe = full[0], full[1]
+    used = np.concatenate([np.arange(a, b) for a, b in zip(ps[:-1], pe)])
+    assert np.array_equal(full[1], slim[1])
+    for k in (2, 3, 4, 6, 7):  # pj, dx, dy, w, f on the slots in use
+        assert np.array_equal(full[k][used], slim[k][used])
+    np.testing.assert_allclose(full[5][used], np.hypot(full[3][used], full[4][used]),
+                               rtol=1e-15)
+    assert full[5][used].max() < L.re
