@@ -8,17 +8,41 @@ Results go to benchmarks/out/solver.json and .csv.
     python benchmarks/bench_solver.py                 # all sizes, 1 thread
     python benchmarks/bench_solver.py --quick         # two small sizes, for a smoke check
     python benchmarks/bench_solver.py --paper-case    # only the finest paper case (0.2 mm, 12 mm box)
+    python benchmarks/bench_solver.py --paper-case --against ../old/src   # beside another checkout
+
+Each run imports mpsflow from this checkout's src/.  ``--against SRC`` runs every size twice at
+the same time, this checkout and the one at SRC (its own numba cache, next to its sources), one
+per core, so both see the same host: on a shared host whose speed drifts by tens of per cent
+within an hour, that is the comparison of two commits that holds.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out"
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def _start(cmd, src, cpu=None):
+    """A child process importing mpsflow from ``src``, pinned to core ``cpu`` if given."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(src)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    pin = None if cpu is None else (lambda: os.sched_setaffinity(0, {cpu}))
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, preexec_fn=pin)
+
+
+def _result(proc, src):
+    out, err = proc.communicate()
+    if proc.returncode:
+        raise SystemExit(f"benchmark run with mpsflow from {src} failed:\n{err}")
+    return json.loads(out.strip().splitlines()[-1]) | {"source": str(src)}
 
 
 def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
@@ -90,6 +114,8 @@ def main():
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="scheme option, e.g. ppe_solver=jacobi")
     ap.add_argument("--tag", default="", help="suffix of the output file names")
+    ap.add_argument("--against", metavar="SRC",
+                    help="another checkout's src/ directory, run at the same time as this one")
     ap.add_argument("--_one", help=argparse.SUPPRESS)
     a = ap.parse_args()
     scheme = dict(kv.split("=", 1) for kv in a.set)
@@ -105,37 +131,64 @@ def main():
         runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64)]
     else:
         runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64, 256, 1024)]
-    # compile once so every timed process loads numba's cache
-    subprocess.run([sys.executable, __file__, "--_one", "poiseuille,0.001,12", "--steps", "2",
-                    "--warmup", "1"] + sum((["--set", s] for s in a.set), []),
-                   check=True, capture_output=True)
-    rows = []
+    sources = [SRC] + ([Path(a.against).resolve()] if a.against else [])
+    for src in sources:
+        if not (src / "mpsflow" / "__init__.py").is_file():
+            raise SystemExit(f"--against {src}: no mpsflow package there (give a checkout's src/)")
+    sets = sum((["--set", s] for s in a.set), [])
+    for src in sources:  # compile once so every timed process loads numba's cache
+        _result(_start([sys.executable, __file__, "--_one", "poiseuille,0.001,12", "--steps", "2",
+                        "--warmup", "1"] + sets, src), src)
+    rows, others = [], []
     hdr = (f"{'case':13s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} {'ns/p-s':>7s} "
            f"{'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
     print(hdr)
     for case, cols in runs:
         cmd = [sys.executable, __file__, "--_one", f"{case},{spacing},{cols}", "--steps",
                str(a.steps), "--warmup", str(a.warmup), "--threads", str(a.threads),
-               "--repeats", str(a.repeats)]
-        cmd += sum((["--set", s] for s in a.set), [])
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-        r = json.loads(out.strip().splitlines()[-1])
-        rows.append(r)
-        shares = " ".join(f"{k}={v:.2f}" for k, v in r["phase_share"].items())
-        print(f"{case:13s} {r['particles']:9d} {r['steps']:5d} "
-              f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
-              f"{r['ns_per_particle_step_median']:7.0f} {r['ppe_iterations_mean']:6.1f} "
-              f"{r['peak_rss_mb']:7.0f}  {shares}", flush=True)
+               "--repeats", str(a.repeats)] + sets
+        # --against: the two at the same time, one per core, then again with the cores
+        # swapped (the cores of a shared host need not be equally fast)
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        pins = ([(cpus[0], cpus[1]), (cpus[1], cpus[0])] if a.against and len(cpus) >= 2
+                else [(None, None)])
+        ratios = []
+        for pin in pins:
+            procs = [_start(cmd, src, cpu) for src, cpu in zip(sources, pin)]
+            got = [_result(p, src) | {"cpu": cpu} for p, src, cpu in zip(procs, sources, pin)]
+            rows.append(got[0])
+            others += got[1:]
+            for r, label in zip(got, ("", "  (--against)")):
+                shares = " ".join(f"{k}={v:.2f}" for k, v in r["phase_share"].items())
+                where = "" if r["cpu"] is None else f"  [core {r['cpu']}]"
+                print(f"{case:13s} {r['particles']:9d} {r['steps']:5d} "
+                      f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
+                      f"{r['ns_per_particle_step_median']:7.0f} {r['ppe_iterations_mean']:6.1f} "
+                      f"{r['peak_rss_mb']:7.0f}  {shares}{label}{where}", flush=True)
+            if a.against:
+                ratios.append(got[0]["ns_per_particle_step"] / got[1]["ns_per_particle_step"])
+        if ratios:
+            print(f"{'':13s} cost per particle-step, this checkout / --against: "
+                  + " ".join(f"{q:.3f}" for q in ratios)
+                  + f" (geometric mean {math.prod(ratios) ** (1 / len(ratios)):.3f})",
+                  flush=True)
     OUT.mkdir(exist_ok=True)
     name = "solver" + (f"_{a.tag}" if a.tag else "")
     (OUT / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    if others:
+        (OUT / f"{name}_against.json").write_text(json.dumps(others, indent=1))
     import pandas as pd
 
     flat = [{k: v for k, v in r.items() if not isinstance(v, dict)} | {
         f"share_{k}": v for k, v in r["phase_share"].items()} for r in rows]
     pd.DataFrame(flat).to_csv(OUT / f"{name}.csv", index=False)
     for case in sorted({r["case"] for r in rows}):
-        c = [r for r in rows if r["case"] == case]
+        best = {}  # per size the faster of its runs (two with --against: the cores swapped)
+        for r in rows:
+            if r["case"] == case and (r["columns"] not in best or r["ns_per_particle_step"]
+                                      < best[r["columns"]]["ns_per_particle_step"]):
+                best[r["columns"]] = r
+        c = [best[k] for k in sorted(best)]
         if len(c) > 1:
             print(f"{case}: cost per particle-step grows x"
                   f"{c[-1]['ns_per_particle_step'] / c[0]['ns_per_particle_step']:.2f} from "
