@@ -51,7 +51,8 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
             xi = x[i]
             yi = y[i]
             for k in range(start[i], start[i + 1]):
-                j = np.uint64(nbr[k])  # unsigned: no negative-index wraparound per gather (pressure.py, _ONE)
+                # unsigned: numba adds no negative-index wraparound to each gather (pressure._ONE)
+                j = np.uint64(nbr[k])
                 ddx = periodic_dx(x[j] - xi, Lx)
                 ddy = y[j] - yi
                 d2 = ddx * ddx + ddy * ddy

@@ -30,7 +30,7 @@ from .operators import WALLV_ZERO, wall_image_heights
 #: loops: numba wraps a signed index around (x[-1] is the last element), which costs three
 #: instructions per gathered element, and the compiler cannot prove a loaded index is >= 0.
 #: Indices here are never negative, so the cast changes no result: the viscous sub-steps ran
-#: 11.5 -> 9.0 ns per row of 16 (``benchmarks/bench_components.py`` has the figures).
+#: 11.5 -> 9.0 ns per row of 16 in a microbenchmark (``benchmarks/README.md``).
 _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
