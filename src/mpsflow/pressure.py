@@ -264,8 +264,9 @@ def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, w
 
 @njit(cache=True)
 def viscous_ell_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
-    """``viscous_operator_eq6`` packed straight into the ELL form the explicit sub-steps use:
-    (fidx, cols, vals, diag), equal to ``csr_to_ell`` of its CSR arrays (no CSR in between)."""
+    """``viscous_operator_eq6`` packed straight into the padded ELL form: (fidx, cols, vals,
+    diag), equal to ``csr_to_ell`` of its CSR arrays (no CSR in between).  The production
+    sub-steps take ``viscous_groups_eq6`` instead (rows grouped by width, no padding)."""
     fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
                                                  normal, wall_mode, l0)
     first = np.arange(fidx.shape[0]) * cap
