@@ -87,10 +87,11 @@ def main():
     reset()
     predict()
     ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
-    timed("  provisional pair pass", lambda: operators.active_pairs(
-        s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx))
+    timed("  provisional pair pass", lambda: operators.pair_geometry(  # as predict runs it
+        s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.scheme.collision))
+    w = operators.pair_geometry(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, False)[6]
     timed("  PPE assembly", lambda: pressure.assemble_ppe_ell(
-        ps, pe, pj, f, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
+        ps, pe, pj, w, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
     sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
                                s._guess_order_now(), row, nrow)
     key = s.ids[pressure.row_owner(row, nrow)]
