@@ -344,15 +344,7 @@ def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wal
                                         sim.wall_mode, sim.l0)
     for a, b in zip(ref, got):
         assert np.array_equal(a, b)
-    # and its ELL packing for the explicit sub-steps is the ELL form of that CSR operator
-    fidx, cols, vals, diag = pressure.viscous_ell_eq6(sim.x, sim.y, sim.kind, sim.start,
-                                                      sim.nbr, sim.re, sim.Lx, sim.lap_coef,
-                                                      sim.plane, sim.normal, sim.wall_mode,
-                                                      sim.l0)
-    ref_cols, ref_vals = pressure.csr_to_ell(ref[1], ref[2], ref[3])
-    for a, b in ((fidx, ref[0]), (cols, ref_cols), (vals, ref_vals), (diag, ref[4])):
-        assert np.array_equal(a, b)
-    # and so is its grouping by row width (the production form)
+    # and its grouping by row width for the explicit sub-steps is that of the CSR operator
     fidx, groups, diag = pressure.viscous_groups_eq6(sim.x, sim.y, sim.kind, sim.start,
                                                      sim.nbr, sim.re, sim.Lx, sim.lap_coef,
                                                      sim.plane, sim.normal, sim.wall_mode,

@@ -199,7 +199,7 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
 
 @njit(cache=True, parallel=True)
 def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
-    """The pass shared by ``viscous_operator_eq6`` and ``viscous_ell_eq6``: each fluid row's
+    """The pass shared by ``viscous_operator_eq6`` and ``viscous_groups_eq6``: each fluid row's
     pairs r < re from the Verlet list, in a row of fixed capacity ``cap`` (tcol, tval, count),
     and diag."""
     row, fidx = _fluid_rows(kind)
@@ -260,18 +260,6 @@ def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, w
             a[p] = tval[q]
             q += 1
     return fidx, rowlen, indices, a, diag
-
-
-@njit(cache=True)
-def viscous_ell_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
-    """``viscous_operator_eq6`` packed straight into the padded ELL form: (fidx, cols, vals,
-    diag), equal to ``csr_to_ell`` of its CSR arrays (no CSR in between).  The production
-    sub-steps take ``viscous_groups_eq6`` instead (rows grouped by width, no padding)."""
-    fidx, tcol, tval, cnt, cap, diag = _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane,
-                                                 normal, wall_mode, l0)
-    first = np.arange(fidx.shape[0]) * cap
-    cols, vals = _pack_ell(tcol, tval, first, cnt)
-    return fidx, cols, vals, diag
 
 
 @njit(cache=True)
