@@ -22,6 +22,8 @@ def test_verlet_list_equals_brute_force_across_periodic_boundary(seed):
     assert got == ref
     assert any(abs(x[i] - x[j]) > Lx / 2 for i, j in ref), "test must cover wrapped pairs"
     assert sorted(order.tolist()) == list(range(n))
+    # each row in increasing index (the particles here are in no cell order at all)
+    assert all(np.all(np.diff(nbr[start[i]:start[i + 1]]) > 0) for i in range(n))
 
 
 def test_dummy_rows_are_empty_but_dummies_are_neighbours():

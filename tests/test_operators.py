@@ -159,3 +159,31 @@ def test_pair_geometry_without_r_is_active_pairs(jittered):
     np.testing.assert_allclose(full[5][used], np.hypot(full[3][used], full[4][used]),
                                rtol=1e-15)
     assert full[5][used].max() < L.re
+
+
+@pytest.mark.parametrize("flow", ["random", "shear", "translation"])
+def test_displacement_bounds_bound_every_pair_and_discount_a_common_drift(flow):
+    """b of ``displacement_bounds``: |d_i - d_j| <= 2 b for every pair (brute force), b <= the
+    largest displacement, and a displacement shared by all particles does not count."""
+    rng = np.random.default_rng(3)
+    n, Lx = 300, 0.012
+    xref = rng.uniform(0, Lx, n)
+    yref = rng.uniform(0, 0.01, n)
+    if flow == "random":
+        dx, dy = rng.normal(0, 1e-5, n), rng.normal(0, 1e-5, n)
+    elif flow == "shear":  # a film over a wall: 0 at the wall, fastest at the top
+        dx, dy = 4e-5 * yref / 0.01, np.zeros(n)
+    else:
+        dx, dy = np.full(n, 3e-5), np.full(n, -1e-5)
+    x = np.mod(xref + dx, Lx)  # wrapped, as the solver keeps x: minimum image must undo it
+    y = yref + dy
+    xs, ys = xref - 1e-4, yref.copy()
+    b, m = operators.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
+    rel = np.hypot(dx[:, None] - dx[None, :], dy[:, None] - dy[None, :])
+    assert rel.max() <= 2 * b * (1 + 1e-12)
+    assert b <= operators.max_displacement(x, y, xref, yref, Lx) * (1 + 1e-12)
+    assert m == pytest.approx(np.hypot(dx + 1e-4, dy).max(), rel=1e-9)
+    if flow == "translation":
+        assert b <= 1e-12 * Lx
+    if flow == "shear":  # half the spread, not the fastest particle's path
+        assert b == pytest.approx(0.5 * (dx.max() - dx.min()), rel=1e-9)

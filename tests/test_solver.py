@@ -166,3 +166,29 @@ def test_initial_guess_history_restarts_after_a_rejected_step_and_a_new_dt():
         sim.step(5e-5)
     sim._step = step
     assert sim._guess_order_now() == 0 and np.array_equal(sim.p, p_before)
+
+
+class _RebuildEveryStep(Simulation):
+    """The neighbour list rebuilt before every step (sorting when the solver would)."""
+
+    def _list_upkeep(self):
+        return True, super()._list_upkeep()[1]
+
+
+@pytest.mark.parametrize("case,spacing,angle", [("falling_film", 8e-4, 15.0),
+                                                ("poiseuille", 5e-4, 15.0)])
+def test_results_do_not_depend_on_when_the_neighbour_list_is_rebuilt(case, spacing, angle):
+    """Rows in index order and a sorting rule that follows the particles' paths: a run whose
+    list is rebuilt every step ends bitwise where the run with the skin's schedule does (the
+    film: Jacobi-CG and sorts; the 0.5 mm channel: AMG-CG)."""
+    prm = RunParams(case=case, angle=angle, spacing=spacing, t_end=0.04, output_interval=0.02)
+    runs = [cls(prm, Scheme()) for cls in (Simulation, _RebuildEveryStep)]
+    for sim in runs:
+        sim.run()
+    lazy, eager = runs
+    assert eager.rebuilds == eager.step_count + 1 and lazy.rebuilds < eager.rebuilds / 3
+    if case == "falling_film":
+        assert lazy.resorts >= 2  # the sorts are part of what is checked
+    assert lazy.resorts == eager.resorts
+    for name in ("x", "y", "u", "v", "p", "ids"):
+        assert np.array_equal(getattr(lazy, name), getattr(eager, name)), name

@@ -1,8 +1,10 @@
 """O(N) neighbour search: a cell-linked list periodic in x, turned into a Verlet (CSR) list.
 
 Pairs are kept up to ``cutoff = re + skin``; operators test r < re themselves, so the list stays
-valid until some particle has moved half the skin.  Rows are built in a fixed order (cells, then
-particles by index), so the list, and every sum over it, is the same for any thread count.
+valid until two particles have moved a skin relative to each other
+(``operators.displacement_bounds``).  Each row holds its neighbours in increasing index, so
+the pairs an operator takes (those within re) come in the same order whenever the list was
+built: every sum over the list is the same for any thread count and any rebuild schedule.
 """
 from __future__ import annotations
 
@@ -75,8 +77,8 @@ def cell_list(cells, ncell):
 @njit(cache=True, parallel=True)
 def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
     """One distance pass into fixed-capacity rows (capacity: the particles of the 3 x 3 cells
-    around the fullest cell), then compaction into CSR; rows in cell order as in the docstring
-    of the module."""
+    around the fullest cell), then compaction into CSR, each row in increasing index (see the
+    docstring of the module)."""
     n = x.shape[0]
     c2 = cutoff * cutoff
     ncell = start.shape[0] - 1
@@ -117,17 +119,27 @@ def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
         counts[i + 1] += counts[i]
     nbr = np.empty(counts[n], dtype=np.int32)
     for i in prange(n):
+        # compaction with an insertion sort into increasing index: the cells are visited in
+        # memory order, so a row comes nearly sorted (out of order only across the periodic
+        # seam and for particles that changed cell since the last sort by cell)
+        a = counts[i]
         q = i * cap
-        for p in range(counts[i], counts[i + 1]):
-            nbr[p] = tmp[q]
+        for p in range(a, counts[i + 1]):
+            jv = tmp[q]
             q += 1
+            t = p
+            while t > a and nbr[t - 1] > jv:
+                nbr[t] = nbr[t - 1]
+                t -= 1
+            nbr[t] = jv
     return counts, nbr
 
 
 def neighbour_list(x, y, kind, Lx, ymin, ymax, cutoff):
     """CSR neighbour list ``(start, nbr)``: neighbours of i are ``nbr[start[i]:start[i+1]]``.
 
-    Includes every particle j != i with minimum-image distance < cutoff (dummy rows are empty).
+    Includes every particle j != i with minimum-image distance < cutoff, in increasing j (dummy
+    rows are empty).
     Also returns the cell order, used to sort particles so neighbour loops stay in cache.
     """
     ncx, ncy = grid_shape(Lx, ymin, ymax, cutoff)

@@ -348,3 +348,43 @@ def max_displacement(x, y, xref, yref, Lx):
         if d > m:
             m = d
     return np.sqrt(m)
+
+
+@njit(cache=True)
+def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
+    """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
+
+    b bounds the change of every pair separation since the list was built at (xref, yref):
+    |d_i - d_j| <= 2 b for the displacements d = r - r_ref of any two particles.  With any
+    common vector c, |d_i - d_j| <= |d_i - c| + |d_j - c|; b is the smaller of max |d| (c = 0)
+    and max |d - c| with c the centre of the displacements' bounding box, so a flow that carries
+    all particles along (a shear layer over a wall, a film) counts only half the spread of its
+    displacements, not the fastest particle's path.  m = max |r - r_sort|: how far any particle
+    has moved since the particles were last sorted into cell order.
+    """
+    n = x.shape[0]
+    d0 = 0.0
+    m = 0.0
+    xlo = np.inf
+    xhi = -np.inf
+    ylo = np.inf
+    yhi = -np.inf
+    for i in range(n):
+        dx = periodic_dx(x[i] - xref[i], Lx)
+        dy = y[i] - yref[i]
+        d0 = max(d0, dx * dx + dy * dy)
+        xlo = min(xlo, dx)
+        xhi = max(xhi, dx)
+        ylo = min(ylo, dy)
+        yhi = max(yhi, dy)
+        sx = periodic_dx(x[i] - xsort[i], Lx)
+        sy = y[i] - ysort[i]
+        m = max(m, sx * sx + sy * sy)
+    cx = 0.5 * (xlo + xhi)
+    cy = 0.5 * (ylo + yhi)
+    dc = 0.0
+    for i in range(n):
+        dx = periodic_dx(x[i] - xref[i], Lx) - cx
+        dy = y[i] - yref[i] - cy
+        dc = max(dc, dx * dx + dy * dy)
+    return np.sqrt(min(d0, dc)), np.sqrt(m)

@@ -180,8 +180,12 @@ class Scheme(_Options):
                          each output interval, with a 10 % margin (0.347 l0^2 / nu on the lattice
                          at re = 2.1 l0, so the default 0.2 decides there)
     Neighbour search
-      skin               Verlet-list skin as a fraction of l0; the list is rebuilt when any
-                         particle has moved half of it
+      skin               Verlet-list skin as a fraction of l0; the list is rebuilt when two
+                         particles may have moved half of it each relative to one another
+                         (a drift common to all particles does not count).  When the list
+                         is rebuilt changes no result (its rows are in index order); the skin
+                         sets the search cells, so the particles' order in memory, and with it
+                         the results at round-off level
     """
 
     _what = "scheme"

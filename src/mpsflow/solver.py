@@ -54,6 +54,11 @@ _WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
 # (With the last pressure as the start, before the extrapolation, Jacobi had won at 0.5 mm.)
 AUTO_JACOBI_ROWS = 400
 
+#: The particles are sorted by cell again (with a list rebuild, forced then) once one has moved
+#: this many spacings since the last sort: every tenth rebuild at most, had the list been
+#: rebuilt whenever a particle moved half the default skin (the rule until session 9).
+RESORT_AFTER = 1.5
+
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
           "output", "step_fused")
 
@@ -122,6 +127,7 @@ class Simulation:
         self.substeps_max = 0  # explicit viscous sub-steps actually taken (largest per step)
         self.steps_rejected = 0  # steps redone with a shorter dt (see run)
         self.rebuilds = 0
+        self.resorts = 0
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
         self._xref = None
@@ -130,28 +136,43 @@ class Simulation:
         solver = self.scheme.ppe_solver
         self._use_jacobi = (solver == "jacobi" or n_rows_max < 2 * self._amg.max_coarse
                             or (solver == "auto" and n_rows_max < AUTO_JACOBI_ROWS))
-        self._rebuild()
+        self._rebuild(resort=True)
         self._snap = {k: np.empty_like(getattr(self, k))  # step(): the state before a step
                       for k in ("x", "y", "u", "v", "p", "surface")}
         self.timers["neighbours"] = 0.0  # the first build also loads the compiled code
 
     # -- neighbour list -------------------------------------------------------------------------
-    def _rebuild(self):
+    def _rebuild(self, resort=False):
+        """New Verlet list at the current positions; with ``resort``, first sort the particles
+        by cell so the neighbour loops stay in cache."""
         t0 = _time.perf_counter()
         boundaries.wrap_periodic(self.x, self.Lx)
         start, nbr, order = neighbour_list(self.x, self.y, self.kind, self.Lx, self.layout.ymin,
                                            self.layout.ymax, self.cutoff)
-        if self.rebuilds % 10 == 0 and not np.array_equal(order, np.arange(order.size)):
-            # keep particles sorted by cell so neighbour loops stay in cache
-            for name in ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd",
-                         "count", "surface", "_h1", "_h2"):
-                setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
-            start, nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, self.layout.ymin,
-                                           self.layout.ymax, self.cutoff)
+        if resort:
+            if not np.array_equal(order, np.arange(order.size)):
+                for name in ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd",
+                             "count", "surface", "_h1", "_h2"):
+                    setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+                start, nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx,
+                                               self.layout.ymin, self.layout.ymax, self.cutoff)
+            self._xsort, self._ysort = self.x.copy(), self.y.copy()
+            self.resorts += 1
         self.start, self.nbr = start, nbr
         self._xref, self._yref = self.x.copy(), self.y.copy()
         self.rebuilds += 1
         self.timers["neighbours"] += _time.perf_counter() - t0
+
+    def _list_upkeep(self):
+        """(rebuild, resort) before a step.  The list is rebuilt when two particles may have
+        moved half a skin each relative to one another (``operators.displacement_bounds``),
+        and the particles are sorted again once one has moved ``RESORT_AFTER`` spacings since
+        the last sort.  Both follow from the particles' paths alone, and the rows are in index
+        order (``neighbours``), so no result depends on when the list is rebuilt."""
+        b, moved = operators.displacement_bounds(self.x, self.y, self._xref, self._yref,
+                                                 self._xsort, self._ysort, self.Lx)
+        resort = moved > RESORT_AFTER * self.l0
+        return resort or b > 0.5 * self.scheme.skin * self.l0, resort
 
     # -- time-step control ----------------------------------------------------------------------
     def choose_dt(self, interval: float):
@@ -201,9 +222,9 @@ class Simulation:
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
         s, b = self.scheme, self._buf
-        if operators.max_displacement(self.x, self.y, self._xref, self._yref,
-                                      self.Lx) > 0.5 * s.skin * self.l0:
-            self._rebuild()
+        rebuild, resort = self._list_upkeep()
+        if rebuild:
+            self._rebuild(resort)
         saved = ("x", "y", "u", "v", "p", "surface")
         if s.step_retries > 0:  # the state a rejected step goes back to
             for name in saved:
@@ -435,6 +456,7 @@ class Simulation:
             ppe_iterations_mean=float(it.mean()),
             ppe_iterations_max=int(it.max()),
             neighbour_rebuilds=self.rebuilds,
+            neighbour_resorts=self.resorts,
             steps_rejected=self.steps_rejected,
             wall_time_s=float(getattr(self, "wall_time", 0.0)),
             n0=self.lc.n0, lambda_m2=self.lc.lam, re_m=self.re,
