@@ -73,6 +73,17 @@ def _gs(cols, vals, inv, x, b, forward):
 
 
 @njit(cache=True)
+def _same(a, b):
+    """a == b, elementwise and in size (np.array_equal without its temporaries)."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _diag_to_front(indptr, indices, data):
     for i in range(indptr.shape[0] - 1):
         for k in range(indptr[i], indptr[i + 1]):
@@ -200,11 +211,13 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
 
 
 @njit(cache=True)
-def _amg_pcg_args(cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
+def _amg_pcg_args(cols0, vals0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
                   eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno,
                   coarse_inv, b, x, rtol, maxiter):
     """``_amg_pcg`` called with every array as its own argument: numba's dispatcher checks
-    plain array arguments in C, a tuple of arrays in Python (some 1 us per element)."""
+    plain array arguments in C, a tuple of arrays in Python (some 1 us per element).  The
+    finest level's inverse diagonal is taken from ``vals0`` (diagonal first) here."""
+    inv0 = 1.0 / vals0[:, 0]
     fine = (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0)
     lv = (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno,
           rpo, rno)
@@ -310,7 +323,7 @@ class _Hierarchy:
         the fine-level smoother alone treats them.  The V-cycle stays symmetric, so CG stays
         valid; the setup's own P_0 comes back when its particles do.
         """
-        if key.size == self.key.size and np.array_equal(key, self.key):
+        if _same(key, self.key):
             return self._count_use()
         if self._setup_P0 is None:
             return False
@@ -344,7 +357,7 @@ class _Hierarchy:
     def run(self, cols, vals, b, x, rtol, maxiter):
         """CG on the current matrix (ELL, diagonal first; the finest level always takes it) with
         this hierarchy."""
-        return _amg_pcg_args(cols, vals, 1.0 / vals[:, 0], *self._P0, *self._R0,
+        return _amg_pcg_args(cols, vals, *self._P0, *self._R0,
                              np.empty(b.size), *self.lv, self.coarse_inv, b, x, rtol, maxiter)
 
 

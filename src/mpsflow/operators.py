@@ -350,7 +350,7 @@ def max_displacement(x, y, xref, yref, Lx):
     return np.sqrt(m)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
 
@@ -363,28 +363,33 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     has moved since the particles were last sorted into cell order.
     """
     n = x.shape[0]
+    h = 0.5 * Lx
     d0 = 0.0
     m = 0.0
     xlo = np.inf
     xhi = -np.inf
     ylo = np.inf
     yhi = -np.inf
+    # the minimum image without branches (as periodic_dx), so the passes vectorise
     for i in range(n):
-        dx = periodic_dx(x[i] - xref[i], Lx)
+        dx = x[i] - xref[i]
+        dx = dx - Lx * (dx > h) + Lx * (dx < -h)
         dy = y[i] - yref[i]
         d0 = max(d0, dx * dx + dy * dy)
         xlo = min(xlo, dx)
         xhi = max(xhi, dx)
         ylo = min(ylo, dy)
         yhi = max(yhi, dy)
-        sx = periodic_dx(x[i] - xsort[i], Lx)
+        sx = x[i] - xsort[i]
+        sx = sx - Lx * (sx > h) + Lx * (sx < -h)
         sy = y[i] - ysort[i]
         m = max(m, sx * sx + sy * sy)
     cx = 0.5 * (xlo + xhi)
     cy = 0.5 * (ylo + yhi)
     dc = 0.0
     for i in range(n):
-        dx = periodic_dx(x[i] - xref[i], Lx) - cx
+        dx = x[i] - xref[i]
+        dx = dx - Lx * (dx > h) + Lx * (dx < -h) - cx
         dy = y[i] - yref[i] - cy
         dc = max(dc, dx * dx + dy * dy)
     return np.sqrt(min(d0, dc)), np.sqrt(m)

@@ -59,6 +59,16 @@ def row_owner(row, nrow):
 
 
 @njit(cache=True)
+def row_keys(row, nrow, ids):
+    """``ids`` of the particle of each PPE row (``ids[row_owner(row, nrow)]``)."""
+    key = np.empty(nrow, dtype=ids.dtype)
+    for i in range(row.shape[0]):
+        if row[i] >= 0:
+            key[row[i]] = ids[i]
+    return key
+
+
+@njit(cache=True)
 def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first
     (``ell_to_csr`` of ``assemble_ppe_ell``: tests, AMG setups)."""

@@ -131,6 +131,7 @@ class Simulation:
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
         self._xref = None
+        self._common_key = None
         self._amg = AMGSolver()
         n_rows_max = int((self.kind != DUMMY).sum())
         solver = self.scheme.ppe_solver
@@ -210,6 +211,15 @@ class Simulation:
 
     # -- one step ---------------------------------------------------------------------------------
     def _common_args(self, dt, nsub):
+        """The arguments ``predict`` and ``step_jacobi`` share, kept while dt, nsub, the body
+        force and the neighbour list (a rebuild may re-sort the particle arrays) stay the same."""
+        key = (dt, nsub, self.rebuilds, self.fx, self.fy)
+        if self._common_key != key:
+            self._common = self._make_common_args(dt, nsub)
+            self._common_key = key
+        return self._common
+
+    def _make_common_args(self, dt, nsub):
         s, prm, b = self.scheme, self.params, self._buf
         return (self.start, self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode,
                 self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx, self.fy,
@@ -275,7 +285,7 @@ class Simulation:
             t1 = _time.perf_counter()
             sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
                                       nrow)
-            key = self.ids[pressure.row_owner(row, nrow)]
+            key = pressure.row_keys(row, nrow, self.ids)
             it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
                                           s.ppe_maxiter)
             self._after_ppe(dt, it, res, nrow, vres, viters)
@@ -345,7 +355,7 @@ class Simulation:
         if self._use_jacobi:
             it, res = pressure.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:
-            key = self.ids[pressure.row_owner(row, nrow)]
+            key = pressure.row_keys(row, nrow, self.ids)
             it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
                                           s.ppe_maxiter)
         self._after_ppe(dt, it, res, nrow, vres, viters)
