@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from .jit import kernel
 from .kernels import DUMMY
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface):
     """Mixed free-surface criterion (§2.2.2, Lee et al. 2010): a fluid or wall particle is on the
     surface only if BOTH pnd < beta_pnd * n0 (Eq. 8, Koshizuka & Oka) AND its neighbour count with
@@ -17,7 +18,7 @@ def free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface):
                       and count[i] < beta_count * count0)
 
 
-@njit(cache=True)
+@kernel()
 def wrap_periodic(x, Lx):
     """Re-enter particles that left [0, Lx) on the opposite side (§2.2.3, Fig. 2a)."""
     for i in range(x.shape[0]):

@@ -4,12 +4,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 FLUID, WALL, DUMMY = 0, 1, 2  # particle kinds (§2.2.1: wall layer + two dummy layers)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def weight(r, re):
     """Kernel of Eq. 3: w = re/r - 1 for 0 < r < re, else 0."""
     if r >= re or r <= 0.0:
@@ -17,7 +18,7 @@ def weight(r, re):
     return re / r - 1.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def weight_count(r, re):
     """Step kernel of Eq. 9 (Tanaka & Masunaga): 1 for 0 < r < re, else 0."""
     if r >= re or r <= 0.0:
@@ -25,7 +26,7 @@ def weight_count(r, re):
     return 1.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def weight_hl(r, re):
     """Radial function of the Khayyer & Gotoh (2010) higher-order Laplacian in 2D.
 

@@ -23,13 +23,13 @@ before, backward after, R = P^T) so the preconditioned operator stays SPD for CG
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.sparse import diags as sp_diags
 
+from .jit import kernel
 from .pressure import _dot, _spmv, csr_to_ell, ell_product_fast, ell_to_csr
 
 
-@njit(cache=True, fastmath=True)
+@kernel(fastmath=True)
 def _ell_residual(cols, vals, x, b, out):
     n, width = cols.shape
     for i in range(n):
@@ -39,7 +39,7 @@ def _ell_residual(cols, vals, x, b, out):
         out[i] = b[i] - s
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@kernel(fastmath=True, inline="always")
 def _gs_row(cols, vals, inv, x, b, i):
     width = cols.shape[1]
     s = 0.0
@@ -48,7 +48,7 @@ def _gs_row(cols, vals, inv, x, b, i):
     x[i] = (b[i] - s) * inv[i]
 
 
-@njit(cache=True, fastmath=True)
+@kernel(fastmath=True)
 def _gs(cols, vals, inv, x, b, forward):
     """One Gauss-Seidel sweep on an ELL matrix whose rows store their diagonal first (``inv``:
     the inverse diagonal).  Rows are visited in the interleaved order 0, h, 1, h+1, ..., h-1,
@@ -72,7 +72,7 @@ def _gs(cols, vals, inv, x, b, forward):
             _gs_row(cols, vals, inv, x, b, h - 1 - t)
 
 
-@njit(cache=True)
+@kernel()
 def _same(a, b):
     """a == b, elementwise and in size (np.array_equal without its temporaries)."""
     if a.shape[0] != b.shape[0]:
@@ -83,7 +83,7 @@ def _same(a, b):
     return True
 
 
-@njit(cache=True)
+@kernel()
 def _diag_to_front(indptr, indices, data):
     for i in range(indptr.shape[0] - 1):
         for k in range(indptr[i], indptr[i + 1]):
@@ -105,7 +105,7 @@ def diag_first(A):
     return ip, ind, dat
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _level_matrix(ecols, evals, eoff, ewidth, voff, l):
     """The ELL (cols, vals) views of packed coarse level l."""
     n = voff[l + 1] - voff[l]
@@ -114,7 +114,7 @@ def _level_matrix(ecols, evals, eoff, ewidth, voff, l):
             evals[eoff[l]:eoff[l + 1]].reshape((n, w)))
 
 
-@njit(cache=True)
+@kernel()
 def _vcycle(fine, lv, coarse_inv, r, z):
     """z = M^-1 r with one symmetric V(1,1) cycle.
 
@@ -172,7 +172,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
     _gs(cols0, vals0, inv0, z, r, False)
 
 
-@njit(cache=True)
+@kernel()
 def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     n = b.shape[0]
     bnorm = np.sqrt(_dot(b, b))
@@ -210,7 +210,7 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     return it, rnorm / bnorm
 
 
-@njit(cache=True)
+@kernel()
 def _amg_pcg_args(cols0, vals0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
                   eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno,
                   coarse_inv, b, x, rtol, maxiter):

@@ -9,12 +9,13 @@ built: every sum over the list is the same for any thread count and any rebuild 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from .jit import kernel
 from .kernels import DUMMY
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def periodic_dx(dx, Lx):
     """Minimum-image x separation in a periodic box of length Lx."""
     if dx > 0.5 * Lx:
@@ -35,7 +36,7 @@ def grid_shape(Lx, ymin, ymax, cutoff):
     return ncx, ncy
 
 
-@njit(cache=True)
+@kernel()
 def cell_index(x, y, Lx, ymin, ncx, ncy, cell_h):
     """Linear cell index (iy * ncx + ix) of each particle; x is assumed wrapped into [0, Lx)."""
     n = x.shape[0]
@@ -56,7 +57,7 @@ def cell_index(x, y, Lx, ymin, ncx, ncy, cell_h):
     return out
 
 
-@njit(cache=True)
+@kernel()
 def cell_list(cells, ncell):
     """Counting sort: particles of cell c are order[start[c]:start[c+1]] (stable, O(N))."""
     n = cells.shape[0]
@@ -74,7 +75,7 @@ def cell_list(cells, ncell):
     return start, order
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _verlet(x, y, kind, cells, start, order, ncx, ncy, Lx, cutoff):
     """One distance pass into fixed-capacity rows (capacity: the particles of the 3 x 3 cells
     around the fullest cell), then compaction into CSR, each row in increasing index (see the

@@ -9,8 +9,9 @@ particles complete the particle number density and the viscous term; they carry 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from .jit import kernel
 from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
 
@@ -19,7 +20,7 @@ GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
 WALLV_ZERO, WALLV_MIRROR = 0, 1
 
 
-@njit(cache=True)
+@kernel()
 def active_pairs(x, y, kind, start, nbr, re, Lx):
     """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.
 
@@ -30,7 +31,7 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
     return pair_geometry(x, y, kind, start, nbr, re, Lx, True)
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
     """``active_pairs``, with r only if ``with_r`` (else an empty array).  The paper's scheme
     needs no r after the pass (only the collision model and the higher-order Laplacian do), and
@@ -71,7 +72,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
     return start, pend, pj, dx, dy, r, w, f
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def particle_number_density(pstart, pend, w, kind, pnd, count):
     """PND of Eq. 4 and the neighbour count with the Eq. 9 weight (fluid and wall particles)."""
     for i in prange(pnd.shape[0]):
@@ -82,7 +83,7 @@ def particle_number_density(pstart, pend, w, kind, pnd, count):
         count[i] = pend[i] - pstart[i]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _wall_value(ui, yi, yj, plane, normal, mode, l0):
     """Velocity a wall/dummy particle j shows to fluid particle i in the viscous term.
 
@@ -96,7 +97,7 @@ def _wall_value(ui, yi, yj, plane, normal, mode, l0):
     return -ui * hj / hi
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def wall_image_heights(yi, yj, plane, normal, l0):
     """(h_j, h_i) of the mirrored wall velocity: the distances of wall/dummy particle j and
     fluid particle i to the wall plane, h_j >= 0 and h_i >= l0/2."""
@@ -109,7 +110,7 @@ def wall_image_heights(yi, yj, plane, normal, l0):
     return hj, hi
 
 
-@njit(cache=True)
+@kernel()
 def _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, out, ws):
     """Least-squares (LSMPS) Laplacian weights of one particle (Tamai & Koshizuka 2014): fit
     phi_j - phi_i = g.r_ij + (1/2) r_ij.H.r_ij by weighted least squares over the pairs k0:k1
@@ -173,7 +174,7 @@ def _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, out, ws):
     return True
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, lap_mode, l0,
                       with_dummy):
     """Per-pair Laplacian weights c_k: <lap phi>_i = sum_k c_k (phi_j - phi_i) over the pairs of
@@ -204,7 +205,7 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
     return c
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def laplacian_velocity(pstart, pend, pj, c, y, u, v, kind, plane, normal, wall_mode, l0, lu, lv):
     """Laplacian of the velocity at fluid particles (reference form of the viscous term), with
     the pair weights c of ``laplacian_weights``.  Wall and dummy particles enter with the
@@ -232,7 +233,7 @@ def laplacian_velocity(pstart, pend, pj, c, y, u, v, kind, plane, normal, wall_m
         lv[i] = sv
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def laplacian_scalar(pstart, pend, pj, c, phi, kind, out):
     """Laplacian of a scalar at non-dummy particles with the pair weights c of
     ``laplacian_weights`` (computed with with_dummy=False; tests and diagnostics)."""
@@ -245,7 +246,7 @@ def laplacian_scalar(pstart, pend, pj, c, phi, kind, out):
         out[i] = s
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
     """Gradient of a scalar (pressure) at fluid particles, over fluid and wall neighbours.
 
@@ -294,7 +295,7 @@ def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
         gy[i] = d_over_n0 * sy
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
     """Velocity divergence (d/n0) sum (u_j - u_i).r_ij w / r^2 at non-dummy particles (boundary
     particles at rest); the velocity part of the mixed PPE source."""
@@ -306,7 +307,7 @@ def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
         out[i] = d_over_n0 * s
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, dt, un, vn):
     """Koshizuka's collision model: approaching pairs closer than ``dist`` exchange the normal
     momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by the velocity change."""
@@ -337,7 +338,7 @@ def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, 
             v[i] = vn[i]
 
 
-@njit(cache=True)
+@kernel()
 def max_displacement(x, y, xref, yref, Lx):
     """Largest distance (minimum image in x) any particle has moved from (xref, yref)."""
     m = 0.0
@@ -350,7 +351,7 @@ def max_displacement(x, y, xref, yref, Lx):
     return np.sqrt(m)
 
 
-@njit(cache=True, fastmath=True)
+@kernel(fastmath=True)
 def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
 

@@ -20,8 +20,9 @@ multigrid preconditioner.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from .jit import kernel
 from .kernels import DUMMY, FLUID
 from .neighbours import periodic_dx
 from .operators import WALLV_ZERO, wall_image_heights
@@ -35,7 +36,7 @@ _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
 
-@njit(cache=True)
+@kernel()
 def unknown_rows(kind, surface):
     """Row index of each particle in the PPE (-1: dummy or surface, P = 0)."""
     n = kind.shape[0]
@@ -48,7 +49,7 @@ def unknown_rows(kind, surface):
     return row, m
 
 
-@njit(cache=True)
+@kernel()
 def row_owner(row, nrow):
     """The particle of each PPE row."""
     owner = np.empty(nrow, dtype=np.int64)
@@ -58,7 +59,7 @@ def row_owner(row, nrow):
     return owner
 
 
-@njit(cache=True)
+@kernel()
 def row_keys(row, nrow, ids):
     """``ids`` of the particle of each PPE row (``ids[row_owner(row, nrow)]``)."""
     key = np.empty(nrow, dtype=ids.dtype)
@@ -68,14 +69,14 @@ def row_keys(row, nrow, ids):
     return key
 
 
-@njit(cache=True)
+@kernel()
 def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first
     (``ell_to_csr`` of ``assemble_ppe_ell``: tests, AMG setups)."""
     return ell_to_csr(*assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra))
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """The PPE matrix in ELL form: (cols, vals, counts), row ri (particle i) = the diagonal
     diag_extra + sum coef w_ij over non-dummy neighbours, then -coef w_ij per neighbour that is
@@ -118,7 +119,7 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     return cols, vals, counts
 
 
-@njit(cache=True)
+@kernel()
 def ell_to_csr(cols, vals, counts):
     """CSR (indptr, indices, data) of ELL rows holding ``counts`` entries each (the inverse of
     ``csr_to_ell``)."""
@@ -135,7 +136,7 @@ def ell_to_csr(cols, vals, counts):
     return indptr, indices, data
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
     """A wall/dummy neighbour's part of diag: 0 for 'zero' (u_j = 0), else the mirrored image
     u_j = -(h_j/h_i) u_i (``operators._wall_value``) folded in."""
@@ -145,7 +146,7 @@ def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
     return wk * hj / hi
 
 
-@njit(cache=True)
+@kernel()
 def _fluid_rows(kind):
     n = kind.shape[0]
     row = np.full(n, -1, dtype=np.int64)
@@ -161,7 +162,7 @@ def _fluid_rows(kind):
     return row, fidx
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mode, l0):
     """The velocity Laplacian at fluid particles as a sparse operator on the fluid velocities,
 
@@ -207,7 +208,7 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     return fidx, rowlen, indices, a, diag
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
     """The pass shared by ``viscous_operator_eq6`` and ``viscous_groups_eq6``: each fluid row's
     pairs r < re from the Verlet list, in a row of fixed capacity ``cap`` (tcol, tval, count),
@@ -248,7 +249,7 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
     return fidx, tcol, tval, cnt, cap, diag
 
 
-@njit(cache=True)
+@kernel()
 def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
     """``viscous_operator`` for Eq. 6 (a = scale * w(r_ij), scale = 2d / (n0 lambda)) straight
     from the Verlet list (``start``, ``nbr``: pairs up to re + skin): one pass keeps each fluid
@@ -272,7 +273,7 @@ def viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, w
     return fidx, rowlen, indices, a, diag
 
 
-@njit(cache=True)
+@kernel()
 def viscous_groups_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
     """``viscous_operator_eq6`` as ``width_groups`` of its rows, for the explicit sub-steps:
     (fidx, groups, diag) (no CSR in between)."""
@@ -282,7 +283,7 @@ def viscous_groups_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wal
     return fidx, width_groups(tcol, tval, first, cnt), diag
 
 
-@njit(cache=True)
+@kernel()
 def csr_to_ell(indptr, indices, data):
     """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
     the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
@@ -290,7 +291,7 @@ def csr_to_ell(indptr, indices, data):
     return _pack_ell(indices, data, indptr[:-1], indptr[1:] - indptr[:-1])
 
 
-@njit(cache=True)
+@kernel()
 def _pack_ell(col_src, val_src, first, count):
     """ELL arrays (n, W) of rows i = the ``count[i]`` entries from ``first[i]`` on, W the longest
     row; padding points at the row itself with a zero value."""
@@ -313,7 +314,7 @@ def _pack_ell(col_src, val_src, first, count):
     return cols, vals
 
 
-@njit(cache=True)
+@kernel()
 def monotone_substeps(dt, nu, indptr, a, diag):
     """Fewest forward-Euler sub-steps of dt for which every sub-step is a convex combination of
     neighbour velocities (1 - dts nu diag_r >= 0 in every row): the discrete maximum principle,
@@ -332,7 +333,7 @@ def monotone_substeps(dt, nu, indptr, a, diag):
     return max(1, int(np.ceil(dt * nu * need * (1.0 - 1e-12))))
 
 
-@njit(cache=True)
+@kernel()
 def width_groups(col_src, val_src, first, count):
     """The rows of a sparse operator grouped by their number of entries, for the explicit
     sub-steps: ``(rows, row_start, width, cols, vals, entry_start)``.  Group g holds the rows
@@ -382,7 +383,7 @@ def width_groups(col_src, val_src, first, count):
     return rows, row_start, width, cols, vals, entry_start
 
 
-@njit(cache=True)
+@kernel()
 def explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, fy):
     """nsub explicit Euler sub-steps of du/dt = nu <lap u> + F (both components, in place) with
     the operator as ``width_groups`` of its rows and its diag.  Each group runs the kernel
@@ -408,7 +409,7 @@ def explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, f
         vf[r] = cur[2 * r + 1]
 
 
-@njit(cache=True)
+@kernel()
 def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
     """``explicit_viscous_substeps_grouped`` with the operator in padded ELL form (cols, vals:
     ``csr_to_ell`` of ``viscous_operator``'s arrays): every row at the full width, the padding
@@ -421,7 +422,7 @@ def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
 
 
 def cached_kernel(py_func, name, **flags):
-    """``njit(cache=True, **flags)`` of a factory-made function, renamed ``name`` first.
+    """``jit.kernel`` of a factory-made function, renamed ``name`` first.
 
     numba names a kernel's cache index file by qualname and line, so kernels made by one
     factory would share an index.  That is unsafe: two processes compiling on a cold cache
@@ -430,8 +431,7 @@ def cached_kernel(py_func, name, **flags):
     one row width running another width's code).  A name of its own gives each kernel an index
     of its own (``tests/test_pressure.py::test_every_cached_kernel_has_a_cache_index_of_its_own``).
     """
-    py_func.__name__ = py_func.__qualname__ = name
-    return njit(cache=True, **flags)(py_func)
+    return kernel(name=name, **flags)(py_func)
 
 
 def _make_viscous_substep(width):
@@ -474,7 +474,7 @@ _sub_generic = _make_viscous_substep(None)
  _sub20) = (_make_viscous_substep(w) for w in SUBSTEP_WIDTHS)
 
 
-@njit(cache=True)
+@kernel()
 def _viscous_substep(cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width):
     """The sub-step kernel for this row width (``SUBSTEP_WIDTHS``) or the generic one."""
     a = (cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width)
@@ -508,7 +508,7 @@ def _viscous_substep(cols, vals, rows, diag, cur, nxt, nu, dts, fx, fy, width):
         _sub_generic(*a)
 
 
-@njit(cache=True)
+@kernel()
 def implicit_viscous_matrix(indptr, indices, a, diag, s):
     """CSR (diagonal first) of I - s <lap>, s = nu dt: symmetric positive definite."""
     m = diag.shape[0]
@@ -529,7 +529,7 @@ def implicit_viscous_matrix(indptr, indices, a, diag, s):
     return ip, ind, dat
 
 
-@njit(cache=True)
+@kernel()
 def _spmv(indptr, indices, data, xv, out):
     for r in range(indptr.shape[0] - 1):
         s = 0.0
@@ -559,7 +559,7 @@ _spmv_ell = _make_ell_product(False)
 ell_product_fast = _make_ell_product(True)
 
 
-@njit(cache=True)
+@kernel()
 def _dot(a, b):
     s = 0.0
     for k in range(a.shape[0]):
@@ -567,7 +567,7 @@ def _dot(a, b):
     return s
 
 
-@njit(cache=True)
+@kernel()
 def pcg_ell(cols, vals, b, x, rtol, maxiter):
     """Jacobi-preconditioned CG for the SPD system A x = b in ELL form (``assemble_ppe_ell``,
     diagonal first), starting from ``x`` (in place).
@@ -615,7 +615,7 @@ def pcg_ell(cols, vals, b, x, rtol, maxiter):
     return it, rnorm / bnorm
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma):
     """Right-hand side rho * s_i of the PPE rows (see the module docstring)."""
     b = np.zeros(nrow)
@@ -635,7 +635,7 @@ def ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma):
 GUESS_ORDER = {"previous": 0, "linear": 1, "quadratic": 2}
 
 
-@njit(cache=True)
+@kernel()
 def guess_rows(p, h1, h2, order, row, nrow):
     """The CG start of each PPE row: the pressure extrapolated in time from the last steps,
     then the history shifted (h2 <- h1 <- p, in place).
@@ -661,7 +661,7 @@ def guess_rows(p, h1, h2, order, row, nrow):
     return out
 
 
-@njit(cache=True)
+@kernel()
 def clip_now(mode, surface):
     """Whether this step clips negative pressures: mode 1 'always', 0 'never', 2 'free_surface'
     (only if some particle is on the free surface, the P = 0 reference)."""
@@ -674,7 +674,7 @@ def clip_now(mode, surface):
     return False
 
 
-@njit(cache=True)
+@kernel()
 def scatter_rows(sol, row, p, clip):
     for i in range(p.shape[0]):
         r = row[i]

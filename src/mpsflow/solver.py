@@ -20,11 +20,11 @@ import sys
 import time as _time
 
 import numpy as np
-from numba import njit
 
 from . import boundaries, operators, pressure, stepper
 from .cases import Layout, build
 from .compile_lock import compile_lock
+from .jit import kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
 from .neighbours import neighbour_list
@@ -63,7 +63,7 @@ PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve",
           "output", "step_fused")
 
 
-@njit(cache=True)
+@kernel()
 def _fluid_speed_max(u, v, kind):
     m = 0.0
     for i in range(u.shape[0]):

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from . import boundaries, operators, pressure
+from .jit import kernel
 from .kernels import FLUID
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _move(x, y, u, v, kind, dt):
     for i in prange(x.shape[0]):
         if kind[i] == FLUID:
@@ -25,7 +26,7 @@ def _move(x, y, u, v, kind, dt):
             y[i] += dt * v[i]
 
 
-@njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
     for i in prange(x.shape[0]):
         if kind[i] == FLUID:
@@ -37,7 +38,7 @@ def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
             y[i] += dt * dv
 
 
-@njit(cache=True)
+@kernel()
 def health(x, y, u, v, p, kind, y_low, y_high, vmax):
     """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
     3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
@@ -54,7 +55,7 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
     return -1, 0
 
 
-@njit(cache=True)
+@kernel()
 def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
                    l0, surface):
     """The viscous operator at the current positions (``pressure.viscous_operator``): pairs,
@@ -69,7 +70,7 @@ def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_
     return pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
 
 
-@njit(cache=True)
+@kernel()
 def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                   wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
@@ -108,7 +109,7 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
     return worst, iters
 
 
-@njit(cache=True)
+@kernel()
 def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
             l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
             beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
@@ -137,7 +138,7 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
     return (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres, viters)
 
 
-@njit(cache=True)
+@kernel()
 def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode,
             gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax):
     """Pressure to particles (clipped per ``pressure.clip_now``): gradient, corrector, wrap;
@@ -149,7 +150,7 @@ def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over
     return health(x, y, u, v, p, kind, y_low, y_high, vmax)
 
 
-@njit(cache=True)
+@kernel()
 def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                 wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
                 count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
