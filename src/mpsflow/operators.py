@@ -358,12 +358,12 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     b bounds the change of every pair separation since the list was built at (xref, yref):
     |d_i - d_j| <= 2 b for the displacements d = r - r_ref of any two particles.  With any
     common vector c, |d_i - d_j| <= |d_i - c| + |d_j - c|; b is the smaller of max |d| (c = 0)
-    and max |d - c| with c the centre of the displacements' bounding box, so a flow that carries
-    all particles along (a shear layer over a wall, a film) counts only half the spread of its
-    displacements, not the fastest particle's path.  m = max |r - r_sort|: how far any particle
-    has moved since the particles were last sorted into cell order.
+    and the half-diagonal of the displacements' bounding box (c its centre), so a flow that
+    carries all particles along (a shear layer over a wall, a film) counts only half the
+    spread of its displacements, not the fastest particle's path.  m = max |r - r_sort|: how
+    far any particle has moved since the particles were last sorted into cell order.  One
+    branch-free pass (the minimum image as in ``periodic_dx``).
     """
-    n = x.shape[0]
     h = 0.5 * Lx
     d0 = 0.0
     m = 0.0
@@ -371,8 +371,7 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     xhi = -np.inf
     ylo = np.inf
     yhi = -np.inf
-    # the minimum image without branches (as periodic_dx), so the passes vectorise
-    for i in range(n):
+    for i in range(x.shape[0]):
         dx = x[i] - xref[i]
         dx = dx - Lx * (dx > h) + Lx * (dx < -h)
         dy = y[i] - yref[i]
@@ -385,12 +384,6 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
         sx = sx - Lx * (sx > h) + Lx * (sx < -h)
         sy = y[i] - ysort[i]
         m = max(m, sx * sx + sy * sy)
-    cx = 0.5 * (xlo + xhi)
-    cy = 0.5 * (ylo + yhi)
-    dc = 0.0
-    for i in range(n):
-        dx = x[i] - xref[i]
-        dx = dx - Lx * (dx > h) + Lx * (dx < -h) - cx
-        dy = y[i] - yref[i] - cy
-        dc = max(dc, dx * dx + dy * dy)
-    return np.sqrt(min(d0, dc)), np.sqrt(m)
+    wx = 0.5 * (xhi - xlo)
+    wy = 0.5 * (yhi - ylo)
+    return min(np.sqrt(d0), np.sqrt(wx * wx + wy * wy)), np.sqrt(m)
