@@ -94,7 +94,7 @@ def main():
         ps, pe, pj, w, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
     sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
                                s._guess_order_now(), row, nrow)
-    key = s.ids[pressure.row_owner(row, nrow)]
+    key = pressure.row_keys(row, nrow, s.ids)
 
     def solve():
         x = sol0.copy()

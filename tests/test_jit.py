@@ -1,31 +1,19 @@
 """The kernels' build mode (mpsflow.jit): serial where a process has one thread, parallel under
 names of their own otherwise, so the two builds never share a cache entry."""
-import importlib
 import json
 import os
-import pkgutil
 import subprocess
 import sys
 
-import mpsflow
 from mpsflow import jit
 
 _REPORT = """
-import importlib, json, pkgutil
-import mpsflow
+import json
 from mpsflow import jit
-from numba.core.registry import CPUDispatcher
-out = {"parallel": jit.PARALLEL, "kernels": {}}
-for info in pkgutil.iter_modules(mpsflow.__path__):
-    if info.name == "__main__":
-        continue
-    module = importlib.import_module("mpsflow." + info.name)
-    for obj in vars(module).values():
-        if isinstance(obj, CPUDispatcher):
-            out["kernels"][obj.py_func.__module__ + "." + obj.py_func.__qualname__] = [
-                bool(obj.targetoptions.get("parallel", False)),
-                obj._cache._cache_file._index_path]
-print(json.dumps(out))
+print(json.dumps({"parallel": jit.PARALLEL, "kernels": {
+    k.py_func.__module__ + "." + k.py_func.__qualname__:
+        [bool(k.targetoptions.get("parallel", False)), k._cache._cache_file._index_path]
+    for k in jit.package_kernels()}}))
 """
 
 
@@ -52,16 +40,7 @@ def test_parallel_build_has_cache_entries_of_its_own():
     one = _report(1)
     if not jit.PARALLEL:  # a one-core machine: this process is the serial build too
         return
-    from numba.core.registry import CPUDispatcher
-
-    here = {}
-    for info in pkgutil.iter_modules(mpsflow.__path__):
-        if info.name == "__main__":
-            continue
-        module = importlib.import_module(f"mpsflow.{info.name}")
-        for obj in vars(module).values():
-            if isinstance(obj, CPUDispatcher):
-                here[obj.py_func.__qualname__] = obj
+    here = {k.py_func.__qualname__: k for k in jit.package_kernels()}
     assert all(name.endswith("_parallel") for name in here)
     assert here["pair_geometry_parallel"].targetoptions.get("parallel") is True
     serial_paths = {path for _, path in one["kernels"].values()}

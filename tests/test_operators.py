@@ -181,7 +181,7 @@ def test_displacement_bounds_bound_every_pair_and_discount_a_common_drift(flow):
     b, m = operators.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
     rel = np.hypot(dx[:, None] - dx[None, :], dy[:, None] - dy[None, :])
     assert rel.max() <= 2 * b * (1 + 1e-12)
-    assert b <= operators.max_displacement(x, y, xref, yref, Lx) * (1 + 1e-12)
+    assert b <= np.hypot(dx, dy).max() * (1 + 1e-12)  # never worse than the largest path
     assert m == pytest.approx(np.hypot(dx + 1e-4, dy).max(), rel=1e-9)
     if flow == "translation":
         assert b <= 1e-12 * Lx

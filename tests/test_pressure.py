@@ -57,7 +57,7 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
     import scipy.sparse as sp
 
     s = AMGSolver()
-    key = sim.ids[pressure.row_owner(row, nrow)]
+    key = pressure.row_keys(row, nrow, sim.ids)
     x1 = np.zeros(nrow)
     it1, _ = s.solve(key, ip, ind, dat, rhs, x1, 1e-8, 500)
     s.solve(key, ip, ind, dat * 1.01, rhs, np.zeros(nrow), 1e-8, 500)
@@ -96,7 +96,7 @@ def test_amg_rebuilds_an_aged_hierarchy():
     """A hierarchy that needs rebuild_after iterations more than its first solve did is set up
     anew at the next solve; one that keeps its count is reused."""
     sim, row, nrow, ip, ind, dat, rhs = _system("poiseuille", spacing=2.5e-4)
-    key = sim.ids[pressure.row_owner(row, nrow)]
+    key = pressure.row_keys(row, nrow, sim.ids)
     s = AMGSolver(rebuild_after=2)
     it1, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
     it1b, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
@@ -203,20 +203,9 @@ def test_every_cached_kernel_has_a_cache_index_of_its_own():
     """numba names a kernel's cache index by qualname and line; two kernels sharing one (the
     width-specialised sub-steps once did) can be mis-numbered by two processes compiling on a
     cold cache at once, and then load each other's machine code (a segfault in CI)."""
-    import importlib
-    import pkgutil
+    from mpsflow.jit import package_kernels
 
-    import mpsflow
-    from numba.core.registry import CPUDispatcher
-
-    kernels = {}
-    for info in pkgutil.iter_modules(mpsflow.__path__):
-        if info.name == "__main__":
-            continue
-        module = importlib.import_module(f"mpsflow.{info.name}")
-        for obj in vars(module).values():
-            if isinstance(obj, CPUDispatcher) and obj._cache._cache_file is not None:
-                kernels[id(obj)] = obj
+    kernels = {id(k): k for k in package_kernels()}
     assert len(kernels) > 20 and pressure._sub16 in kernels.values()
     index = {}
     for k in kernels.values():

@@ -37,3 +37,24 @@ def kernel(*, parallel: bool = False, name: str | None = None, **flags):
         return njit(cache=True, parallel=parallel and PARALLEL, **flags)(py_func)
 
     return decorate
+
+
+def package_kernels():
+    """Every cached kernel of the package (importing each module), once each: the tests check
+    their cache names with it."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import mpsflow
+
+    found = {}
+    for info in pkgutil.iter_modules(mpsflow.__path__):
+        if info.name == "__main__":
+            continue
+        module = importlib.import_module(f"mpsflow.{info.name}")
+        for obj in vars(module).values():
+            if isinstance(obj, CPUDispatcher) and obj._cache._cache_file is not None:
+                found[id(obj)] = obj
+    return list(found.values())

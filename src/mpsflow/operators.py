@@ -339,19 +339,6 @@ def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, 
 
 
 @kernel()
-def max_displacement(x, y, xref, yref, Lx):
-    """Largest distance (minimum image in x) any particle has moved from (xref, yref)."""
-    m = 0.0
-    for i in range(x.shape[0]):
-        dx = periodic_dx(x[i] - xref[i], Lx)
-        dy = y[i] - yref[i]
-        d = dx * dx + dy * dy
-        if d > m:
-            m = d
-    return np.sqrt(m)
-
-
-@kernel(fastmath=True)
 def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
 
@@ -361,10 +348,8 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     and the half-diagonal of the displacements' bounding box (c its centre), so a flow that
     carries all particles along (a shear layer over a wall, a film) counts only half the
     spread of its displacements, not the fastest particle's path.  m = max |r - r_sort|: how
-    far any particle has moved since the particles were last sorted into cell order.  One
-    branch-free pass (the minimum image as in ``periodic_dx``).
+    far any particle has moved since the particles were last sorted into cell order.
     """
-    h = 0.5 * Lx
     d0 = 0.0
     m = 0.0
     xlo = np.inf
@@ -372,16 +357,14 @@ def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
     ylo = np.inf
     yhi = -np.inf
     for i in range(x.shape[0]):
-        dx = x[i] - xref[i]
-        dx = dx - Lx * (dx > h) + Lx * (dx < -h)
+        dx = periodic_dx(x[i] - xref[i], Lx)
         dy = y[i] - yref[i]
         d0 = max(d0, dx * dx + dy * dy)
         xlo = min(xlo, dx)
         xhi = max(xhi, dx)
         ylo = min(ylo, dy)
         yhi = max(yhi, dy)
-        sx = x[i] - xsort[i]
-        sx = sx - Lx * (sx > h) + Lx * (sx < -h)
+        sx = periodic_dx(x[i] - xsort[i], Lx)
         sy = y[i] - ysort[i]
         m = max(m, sx * sx + sy * sy)
     wx = 0.5 * (xhi - xlo)
