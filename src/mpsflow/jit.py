@@ -17,7 +17,9 @@ callers are renamed too).
 from __future__ import annotations
 
 import numba
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 #: Whether ``prange`` loops are compiled parallel in this process (see the module docstring).
 PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
@@ -58,3 +60,35 @@ def package_kernels():
             if isinstance(obj, CPUDispatcher) and obj._cache._cache_file is not None:
                 found[id(obj)] = obj
     return list(found.values())
+
+
+@intrinsic
+def madd_pair(typingctx, su, sv, a, arr, c):
+    """``(su + a * arr[c], sv + a * arr[c + 1])`` as one two-lane multiply and one two-lane add
+    on the pair ``arr[c:c + 2]`` (one 16-byte load).  Each lane does the same IEEE operations
+    as the scalar form, so the result is the same to the last bit; numba leaves LLVM's
+    superword vectoriser off (numba issue #8705), so the scalar form costs two loads, two
+    multiplies and two adds.  For a row sum over interleaved (u, v) pairs (the viscous
+    sub-steps): 4 instructions per entry instead of 9.  ``c`` is unsigned (``uint64``), and,
+    as in numba's own indexing, nothing checks it against the array's bounds."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.float64 and arr.ndim == 1
+            and isinstance(c, types.Integer) and not c.signed):
+        return None
+    sig = types.UniTuple(types.float64, 2)(types.float64, types.float64, types.float64, arr, c)
+
+    def codegen(context, builder, signature, args):
+        vsu, vsv, va, varr, vc = args
+        data = context.make_array(signature.args[3])(context, builder, varr).data
+        pair_t = ir.VectorType(ir.DoubleType(), 2)
+        pair = builder.load(builder.bitcast(builder.gep(data, [vc]), pair_t.as_pointer()),
+                            align=8)
+        lane = [ir.Constant(ir.IntType(32), 0), ir.Constant(ir.IntType(32), 1)]
+        undef = ir.Constant(pair_t, ir.Undefined)
+        factor = builder.insert_element(builder.insert_element(undef, va, lane[0]), va, lane[1])
+        acc = builder.insert_element(builder.insert_element(undef, vsu, lane[0]), vsv, lane[1])
+        acc = builder.fadd(acc, builder.fmul(factor, pair))
+        return context.make_tuple(builder, signature.return_type,
+                                  [builder.extract_element(acc, lane[0]),
+                                   builder.extract_element(acc, lane[1])])
+
+    return sig, codegen
