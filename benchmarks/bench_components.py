@@ -87,9 +87,11 @@ def main():
     reset()
     predict()
     ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
-    timed("  provisional pair pass", lambda: operators.pair_geometry(  # as predict runs it
-        s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.scheme.collision))
-    w = operators.pair_geometry(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, False)[6]
+    pnd, count = np.empty(s.x.size), np.empty(s.x.size)
+    timed("  provisional pair pass and PND", lambda: operators.pair_geometry(  # as predict runs it
+        s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.scheme.collision, pnd, count))
+    w = operators.pair_geometry(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, False, pnd,
+                                count)[6]
     timed("  PPE assembly", lambda: pressure.assemble_ppe_ell(
         ps, pe, pj, w, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
     sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),

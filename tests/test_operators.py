@@ -146,11 +146,17 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
 
 def test_pair_geometry_without_r_is_active_pairs(jittered):
     """The production pair pass (no r) gives the pairs, dx, dy, w and f of ``active_pairs`` to
-    the last bit, and r = |r_j - r_i| where it is asked for."""
+    the last bit, r = |r_j - r_i| where it is asked for, and the PND and neighbour count of
+    ``particle_number_density`` to the last bit."""
     L = jittered
     full = operators.active_pairs(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx)
-    slim = operators.pair_geometry(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx, False)
+    pnd, count = np.full(L.x.size, np.nan), np.full(L.x.size, np.nan)
+    slim = operators.pair_geometry(L.x, L.y, L.kind, L.start, L.nbr, L.re, L.Lx, False, pnd,
+                                   count)
     assert slim[5].size == 0
+    ref_pnd, ref_count = np.zeros(L.x.size), np.zeros(L.x.size)
+    operators.particle_number_density(full[0], full[1], full[6], L.kind, ref_pnd, ref_count)
+    assert np.array_equal(pnd, ref_pnd) and np.array_equal(count, ref_count)
     ps, pe = full[0], full[1]
     used = np.concatenate([np.arange(a, b) for a, b in zip(ps[:-1], pe)])
     assert np.array_equal(full[1], slim[1])

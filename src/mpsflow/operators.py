@@ -28,14 +28,18 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
     rows, partly filled); dx, dy is r_j - r_i (minimum image in x), r its length, w the kernel of
     Eq. 3 and f = w / r^2 (the gradient and divergence weight).
     """
-    return pair_geometry(x, y, kind, start, nbr, re, Lx, True)
+    n = x.shape[0]
+    return pair_geometry(x, y, kind, start, nbr, re, Lx, True, np.empty(n), np.empty(n))
 
 
 @kernel(parallel=True)
-def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
-    """``active_pairs``, with r only if ``with_r`` (else an empty array).  The paper's scheme
-    needs no r after the pass (only the collision model and the higher-order Laplacian do), and
-    not writing it saves 8 bytes per Verlet slot of memory traffic in every step."""
+def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
+    """``active_pairs``, with r only if ``with_r`` (else an empty array), and the particle
+    number density and neighbour count of each particle into ``pnd``, ``count``
+    (``particle_number_density`` of the pairs, to the last bit: the same sums in the same
+    order, without a pass of their own).  The paper's scheme needs no r after the pass (only
+    the collision model and the higher-order Laplacian do), and not writing it saves 8 bytes
+    per Verlet slot of memory traffic in every step."""
     n = x.shape[0]
     re2 = re * re
     m = nbr.shape[0]
@@ -48,6 +52,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
     pend = np.empty(n, dtype=np.int64)
     for i in prange(n):
         p = start[i]
+        sw = 0.0
         if kind[i] != DUMMY:
             xi = x[i]
             yi = y[i]
@@ -67,8 +72,11 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r):
                     wk = re / rr - 1.0
                     w[p] = wk
                     f[p] = wk / d2
+                    sw += wk
                     p += 1
         pend[i] = p
+        pnd[i] = sw
+        count[i] = p - start[i]
     return start, pend, pj, dx, dy, r, w, f
 
 

@@ -390,13 +390,21 @@ def explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, f
     compiled for its width (``SUBSTEP_WIDTHS``; the row loop fully unrolled, some 15 % faster
     than a loop of run-time length), other widths the generic one; the sums are those of the
     CSR operator, term by term in the same order."""
+    fidx = np.arange(diag.shape[0])
+    explicit_viscous_substeps_at(groups, diag, uf, vf, fidx, nu, dts, nsub, fx, fy)
+
+
+@kernel()
+def explicit_viscous_substeps_at(groups, diag, u, v, fidx, nu, dts, nsub, fx, fy):
+    """``explicit_viscous_substeps_grouped`` on the particles ``fidx`` of u, v (row r is
+    particle fidx[r]), read into the sub-steps' interleaved state and written back in place."""
     rows, row_start, width, cols, vals, entry_start = groups
     m = diag.shape[0]
     cur = np.empty(2 * m)
     nxt = np.empty(2 * m)
     for r in range(m):
-        cur[2 * r] = uf[r]
-        cur[2 * r + 1] = vf[r]
+        cur[2 * r] = u[fidx[r]]
+        cur[2 * r + 1] = v[fidx[r]]
     for _ in range(nsub):
         for g in range(width.shape[0]):
             _viscous_substep(cols[entry_start[g]:entry_start[g + 1]],
@@ -405,8 +413,8 @@ def explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, f
                              fy, width[g])
         cur, nxt = nxt, cur
     for r in range(m):
-        uf[r] = cur[2 * r]
-        vf[r] = cur[2 * r + 1]
+        u[fidx[r]] = cur[2 * r]
+        v[fidx[r]] = cur[2 * r + 1]
 
 
 @kernel()

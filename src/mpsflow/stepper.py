@@ -83,12 +83,7 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
             fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
                                                  lap_coef, lap_mode, wall_mode, l0, surface)
             groups = pressure.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
-        uf = u[fidx]
-        vf = v[fidx]
-        pressure.explicit_viscous_substeps_grouped(groups, d, uf, vf, nu, dt / nsub, nsub, fx,
-                                                   fy)
-        u[fidx] = uf
-        v[fidx] = vf
+        pressure.explicit_viscous_substeps_at(groups, d, u, v, fidx, nu, dt / nsub, nsub, fx, fy)
         return 0.0, nsub
     fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
                                          lap_coef, lap_mode, wall_mode, l0, surface)
@@ -121,13 +116,12 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
                                  surface)
     _move(x, y, u, v, kind, dt)
     ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                         collision)
+                                                         collision, pnd, count)
     if collision:
         operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
                             vn)
         ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                             False)
-    operators.particle_number_density(ps, pe, w, kind, pnd, count)
+                                                             False, pnd, count)
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
     row, nrow = pressure.unknown_rows(kind, surface)
     if mixed:
