@@ -25,7 +25,9 @@ def _set(cfg, dotted, value):
         ("cases", ["poiseuile"], "cases.0"),
         ("scheme", {"gradient": "bogus"}, "gradient"),
         ("timing.poiseuille.t_compare", 0.3, "timing.poiseuille.t_compare"),
-        ("spacings", [0.0007], "spacing"),
+        ("spacings", [0.0007], "config key 'spacings': spacing=0.0007"),
+        ("timing.poiseuille.output_interval", 1.0,
+         "config key 'timing.poiseuille.output_interval': output_interval=1.0 is longer"),
     ],
 )
 def test_bad_config_fails_before_any_job(tmp_path, key, value, expect):

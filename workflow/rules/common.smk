@@ -100,9 +100,22 @@ def check_config(cfg):
             params = RunParams.from_dict(run_options(cfg, case, angle, spacing, extra))
             check_compatible(params, Scheme.from_dict(cfg["scheme"]))
         except ConfigError as err:
-            problems.append(f"config keys spacings / angles / physics: {err}")
+            problems.append(f"config key{_run_error_key(err, case)}: {err}")
     if problems:
         raise WorkflowError("invalid configuration:\n  " + "\n  ".join(dict.fromkeys(problems)))
+
+
+def _run_error_key(err, case):
+    """Where in config.yaml the option a run's RunParams / check_compatible error names (its
+    message starts with ``name=value``) comes from: " 'timing.poiseuille.t_end'", ...; the
+    sections that make up a run where it names none of them."""
+    name = str(err).split("=", 1)[0].strip()
+    where = {"t_end": f"timing.{case}.t_end", "output_interval": f"timing.{case}.output_interval",
+             "spacing": "spacings", "angle": "angles"}
+    where.update({k: f"physics.{k}" for k in PHYSICS_KEYS})
+    if name in where:
+        return f" '{where[name]}'"
+    return "s spacings / angles / physics / scheme"
 
 
 def all_runs(cfg):
