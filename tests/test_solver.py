@@ -1,4 +1,6 @@
 """Whole-solver checks: rest states, conservation, and the analytic Poiseuille flow."""
+import re
+
 import numpy as np
 import pytest
 
@@ -192,3 +194,40 @@ def test_results_do_not_depend_on_when_the_neighbour_list_is_rebuilt(case, spaci
     assert lazy.resorts == eager.resorts
     for name in ("x", "y", "u", "v", "p", "ids"):
         assert np.array_equal(getattr(lazy, name), getattr(eager, name)), name
+
+
+_COINCIDENT = """
+import numpy as np
+from mpsflow.kernels import FLUID
+from mpsflow.scheme import RunParams, Scheme
+from mpsflow.solver import Simulation, SimulationError
+prm = RunParams(case="poiseuille", angle=5.0, spacing=0.0005, periodic_length=0.012,
+                t_end=0.01, output_interval=0.01)
+s = Simulation(prm, Scheme(ppe_solver="{solver}"))
+fluid = np.flatnonzero(s.kind == FLUID)
+a, b = fluid[100], fluid[101]
+s.x[b], s.y[b] = s.x[a], s.y[a]
+try:
+    dt, _, nsub = s.choose_dt(0.01)
+    s.step(dt, nsub)
+except SimulationError as err:
+    print("SimulationError:", err)
+"""
+
+
+@pytest.mark.parametrize("solver", ["jacobi", "amg"])
+def test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle(solver):
+    """r_ij = 0 makes the kernel weight infinite.  The pair pass and the viscous rows divide by
+    r without a zero-division check (error_model "numpy"), so the step's health check names
+    the step and the particle whose state went non-finite.  In a one-thread process (the
+    pipeline's: serial kernels) the checked division stopped the run with a bare
+    ZeroDivisionError; a parallel build's prange loops never raised it."""
+    import subprocess
+    import sys
+
+    env = dict(__import__("os").environ, NUMBA_NUM_THREADS="1")
+    res = subprocess.run([sys.executable, "-c", _COINCIDENT.format(solver=solver)], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert re.search(r"SimulationError: step 1 \(t = 0\.0001 s\), particle \d+ .*not finite",
+                     res.stdout), res.stdout + res.stderr[-2000:]

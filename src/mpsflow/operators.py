@@ -32,14 +32,18 @@ def active_pairs(x, y, kind, start, nbr, re, Lx):
     return pair_geometry(x, y, kind, start, nbr, re, Lx, True, np.empty(n), np.empty(n))
 
 
-@kernel(parallel=True)
+@kernel(parallel=True, error_model="numpy")
 def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
     """``active_pairs``, with r only if ``with_r`` (else an empty array), and the particle
     number density and neighbour count of each particle into ``pnd``, ``count``
     (``particle_number_density`` of the pairs, to the last bit: the same sums in the same
     order, without a pass of their own).  The paper's scheme needs no r after the pass (only
     the collision model and the higher-order Laplacian do), and not writing it saves 8 bytes
-    per Verlet slot of memory traffic in every step."""
+    per Verlet slot of memory traffic in every step.  ``error_model="numpy"``: no
+    zero-division check before each of the two divisions (7 % of the pass).  Two coincident
+    particles then give w = inf, and the step's health check names the step and the particle
+    (a serial build used to stop with a bare ZeroDivisionError:
+    ``tests/test_solver.py::test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle``)."""
     n = x.shape[0]
     re2 = re * re
     m = nbr.shape[0]

@@ -208,11 +208,11 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     return fidx, rowlen, indices, a, diag
 
 
-@kernel(parallel=True)
+@kernel(parallel=True, error_model="numpy")
 def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
     """The pass shared by ``viscous_operator_eq6`` and ``viscous_groups_eq6``: each fluid row's
     pairs r < re from the Verlet list, in a row of fixed capacity ``cap`` (tcol, tval, count),
-    and diag."""
+    and diag.  ``error_model="numpy"`` as in ``operators.pair_geometry`` (13 % of this pass)."""
     row, fidx = _fluid_rows(kind)
     m = fidx.shape[0]
     re2 = re * re
