@@ -3,7 +3,7 @@
 Runs the workflow from a fresh output directory twice: first with an empty numba cache (cold:
 every compiled function is built once, then loaded from the cache by later jobs), then, again
 from fresh outputs, with the cache filled (warm).  Prints both and writes
-benchmarks/out/sweep.json.  The full paper study takes some 12 minutes per pass on this 2-core
+benchmarks/out/sweep.json.  The full paper study takes 9-13 minutes per pass on this 2-core
 machine (docs/reliability.md has the measured sweeps):
 
     python benchmarks/bench_sweep.py                        # config.yaml, cold + warm
