@@ -230,3 +230,17 @@ def test_shipped_configs_validate_against_the_schema(name):
     cfg = _merged(base, yaml.safe_load((root / "config" / name).read_text()))
     errors = [f"{list(e.path)}: {e.message}" for e in validator.iter_errors(cfg)]
     assert not errors, f"{name}: {errors}"
+
+
+def test_config_error_key_is_the_option_its_message_starts_with():
+    """The pipeline labels a run's error with the config key it comes from (ConfigError.key)."""
+    from mpsflow.scheme import ConfigError, RunParams, Scheme
+
+    with pytest.raises(ConfigError) as bad_dt:
+        RunParams(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output_interval=0.5)
+    assert bad_dt.value.key == "output_interval"
+    with pytest.raises(ConfigError) as bad_choice:
+        Scheme(gradient="bogus")
+    assert bad_choice.value.key == "gradient"
+    assert ConfigError("--set 'a': expected key=value").key == ""
+    assert ConfigError("unknown option 'x'; allowed: ...").key == ""

@@ -13,6 +13,9 @@ numba keys a cached kernel by its qualified name and source line, not by its fla
 parallel mode every kernel takes the suffix ``_parallel``: the two modes keep separate cache
 entries in one cache directory (a caller's entry holds the code of its callees, so the
 callers are renamed too).
+
+``madd_pair`` is an intrinsic for the kernels' hot loops: a two-lane multiply and add on an
+interleaved (u, v) pair, the scalar operations to the last bit.
 """
 from __future__ import annotations
 

@@ -14,7 +14,15 @@ from typing import Any
 
 
 class ConfigError(ValueError):
-    """A user-facing configuration error: names the key, the bad value and what is allowed."""
+    """A user-facing configuration error: names the key, the bad value and what is allowed.
+
+    Messages start with the option they are about (``name=value ...``); ``key`` is that name
+    ('' where a message starts otherwise)."""
+
+    @property
+    def key(self) -> str:
+        head = str(self).split("=", 1)
+        return head[0].strip() if len(head) == 2 and head[0].strip().isidentifier() else ""
 
 
 def _choices(name, value, allowed):

@@ -59,6 +59,9 @@ AUTO_JACOBI_ROWS = 400
 #: rebuilt whenever a particle moved half the default skin (the rule until session 9).
 RESORT_AFTER = 1.5
 
+#: Timers of a run (``profile_phases``: one per phase).  'viscosity' holds the viscous stage and
+#: the pair pass at r*, which also sums the PND (``operators.pair_geometry``); 'pnd_surface' the
+#: free-surface flags.
 PHASES = ("neighbours", "viscosity", "pnd_surface", "ppe_assembly", "ppe_solve", "correction",
           "output", "step_fused")
 
@@ -328,16 +331,18 @@ class Simulation:
             self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
             self.fy, s.viscosity == "implicit", self.surface)
         stepper._move(x, y, u, v, kind, dt)
-        ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, self.start, self.nbr,
-                                                             self.re, self.Lx)
+        # the pair pass writes the PND and neighbour count too (as in stepper.predict)
+        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
+            x, y, kind, self.start, self.nbr, self.re, self.Lx, s.collision, self.pnd,
+            self.count)
         if s.collision:
             operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind,
                                 s.collision_distance * self.l0, s.collision_restitution, dt,
                                 b["un"], b["vn"])
-            ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, self.start,
-                                                                 self.nbr, self.re, self.Lx)
+            ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
+                x, y, kind, self.start, self.nbr, self.re, self.Lx, False, self.pnd,
+                self.count)
         t1 = _time.perf_counter()
-        operators.particle_number_density(ps, pe, w, kind, self.pnd, self.count)
         boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
                                 s.surface_beta_pnd, s.surface_beta_count, self.surface)
         t2 = _time.perf_counter()

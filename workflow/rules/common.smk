@@ -106,15 +106,14 @@ def check_config(cfg):
 
 
 def _run_error_key(err, case):
-    """Where in config.yaml the option a run's RunParams / check_compatible error names (its
-    message starts with ``name=value``) comes from: " 'timing.poiseuille.t_end'", ...; the
-    sections that make up a run where it names none of them."""
-    name = str(err).split("=", 1)[0].strip()
+    """Where in config.yaml the option a run's RunParams / check_compatible error names
+    (``ConfigError.key``) comes from: " 'timing.poiseuille.t_end'", ...; the sections that make
+    up a run where it names none of them."""
     where = {"t_end": f"timing.{case}.t_end", "output_interval": f"timing.{case}.output_interval",
              "spacing": "spacings", "angle": "angles"}
     where.update({k: f"physics.{k}" for k in PHYSICS_KEYS})
-    if name in where:
-        return f" '{where[name]}'"
+    if err.key in where:
+        return f" '{where[err.key]}'"
     return "s spacings / angles / physics / scheme"
 
 
