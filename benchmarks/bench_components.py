@@ -73,13 +73,17 @@ def main():
     timed("  viscous stage", lambda: stepper.viscous_stage(
         s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
         s.lap_mode, s.wall_mode, s.l0, prm.nu, dt, nsub, s.fx, s.fy,
-        s.scheme.viscosity == "implicit", s.surface), restore=True)
+        s.scheme.viscosity == "implicit", s.surface, *s._vgroups), restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
     if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
         build = lambda: pressure.viscous_groups_eq6(  # noqa: E731 (the production builder)
             s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
             s.wall_mode, s.l0)
         timed("    Eq. 6 rows grouped by width", build)
+        timed("    the same, groups kept from the last step", lambda: (  # the step's builder
+            pressure.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
+                                             s.lap_coef, s.plane, s.normal, s.wall_mode, s.l0,
+                                             *s._vgroups)))
         fidx, groups, vd = build()
         uf, vf = s.u[fidx], s.v[fidx]
         timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps_grouped(

@@ -344,6 +344,63 @@ def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wal
         assert np.array_equal(a, b)
 
 
+def _same_groups(a, b):
+    """Two width groupings hold the same rows in the same groups with the same entries (the
+    kept groups leave free places after each group, which nothing reads)."""
+    rows, row_start, width, cols, vals, entry_start = a
+    assert np.array_equal(rows, b[0]) and np.array_equal(row_start, b[1])
+    assert np.array_equal(width, b[2])
+    for g, w in enumerate(width):
+        n = (row_start[g + 1] - row_start[g]) * w
+        assert np.array_equal(cols[entry_start[g]:entry_start[g] + n],
+                              b[3][b[5][g]:b[5][g] + n])
+        assert np.array_equal(vals[entry_start[g]:entry_start[g] + n],
+                              b[4][b[5][g]:b[5][g] + n])
+
+
+def test_kept_viscous_groups_are_the_groups_made_anew_step_after_step():
+    """``viscous_groups_eq6_kept`` (the serial step's builder) against ``viscous_groups_eq6``
+    over 150 steps of a disordered film, where rows change width from step to step and the
+    particles are re-sorted: the same rows, groups, entries and diag every step, on the steps
+    where the kept groups are rewritten in place as on those where they are rebuilt, and the
+    sub-steps on the two give the same velocities to the last bit."""
+    sim = Simulation(RunParams(case="falling_film", angle=15, spacing=5e-4, perturbation=0.15,
+                               seed=3))
+    dt, _, nsub = sim.choose_dt(0.01)
+    m = int((sim.kind == FLUID).sum())
+    buf = pressure.viscous_group_buffers(m, int(np.diff(sim.start).max()) + 6)
+    kept = rebuilt = 0
+    resorts = sim.resorts
+    for _ in range(150):
+        args = (sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef,
+                sim.plane, sim.normal, sim.wall_mode, sim.l0)
+        half = buf[1][-1]
+        fidx, groups, diag = pressure.viscous_groups_eq6_kept(*args, *buf)
+        rebuilt += buf[1][-1] != half
+        kept += buf[1][-1] == half
+        ref = pressure.viscous_groups_eq6(*args)
+        assert np.array_equal(fidx, ref[0]) and np.array_equal(diag, ref[2])
+        _same_groups(groups, ref[1])
+        sub = (1e-3, dt / nsub, nsub, sim.fx, sim.fy)
+        u, v, ru, rv = sim.u.copy(), sim.v.copy(), sim.u.copy(), sim.v.copy()
+        pressure.explicit_viscous_substeps_at(groups, diag, u, v, fidx, *sub)
+        pressure.explicit_viscous_substeps_at(ref[1], ref[2], ru, rv, ref[0], *sub)
+        assert np.array_equal(u, ru) and np.array_equal(v, rv)
+        sim.step(dt, nsub)
+    assert kept >= 5 and rebuilt >= 5  # both ways were taken (13 and 137 here)
+    assert sim.resorts > resorts
+
+
+def test_kept_viscous_groups_refuse_buffers_too_small_for_the_neighbour_list():
+    sim = Simulation(RunParams(case="poiseuille", spacing=1e-3))
+    m = int((sim.kind == FLUID).sum())
+    buf = pressure.viscous_group_buffers(m, int(np.diff(sim.start).max()) - 1)
+    with pytest.raises(ValueError, match="viscous_group_buffers"):
+        pressure.viscous_groups_eq6_kept(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
+                                         sim.Lx, sim.lap_coef, sim.plane, sim.normal,
+                                         sim.wall_mode, sim.l0, *buf)
+
+
 def test_clip_modes():
     """'free_surface' clips only when the domain has a free surface (the P = 0 reference); the
     old boolean spellings map to 'always' / 'never'; anything else is refused by name."""

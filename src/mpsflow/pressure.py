@@ -208,6 +208,33 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     return fidx, rowlen, indices, a, diag
 
 
+@kernel(inline="always", error_model="numpy")
+def _eq6_row(i, x, y, kind, start, nbr, re, re2, Lx, scale, plane, normal, wall_mode, l0, row,
+             cols, vals, b):
+    """Fluid particle i's row of the Eq. 6 operator from the Verlet list: its fluid neighbours
+    r < re (row index, weight) into ``cols`` / ``vals`` from ``b`` on, in list order; returns
+    (their number, diag)."""
+    xi = x[i]
+    yi = y[i]
+    q = 0
+    d = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = np.uint64(nbr[k])
+        ddx = periodic_dx(x[j] - xi, Lx)
+        ddy = y[j] - yi
+        d2 = ddx * ddx + ddy * ddy
+        if d2 < re2:
+            wk = scale * (re / np.sqrt(d2) - 1.0)
+            d += wk
+            if kind[j] == FLUID:
+                cols[b + q] = row[j]
+                vals[b + q] = wk
+                q += 1
+            else:
+                d += _wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
+    return q, d
+
+
 @kernel(parallel=True, error_model="numpy")
 def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0):
     """The pass shared by ``viscous_operator_eq6`` and ``viscous_groups_eq6``: each fluid row's
@@ -225,27 +252,8 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
     cnt = np.zeros(m, dtype=np.int64)
     diag = np.empty(m, dtype=np.float64)
     for rr in prange(m):
-        i = fidx[rr]
-        xi = x[i]
-        yi = y[i]
-        q = rr * cap
-        d = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = np.uint64(nbr[k])
-            ddx = periodic_dx(x[j] - xi, Lx)
-            ddy = y[j] - yi
-            d2 = ddx * ddx + ddy * ddy
-            if d2 < re2:
-                wk = scale * (re / np.sqrt(d2) - 1.0)
-                d += wk
-                if kind[j] == FLUID:
-                    tcol[q] = row[j]
-                    tval[q] = wk
-                    q += 1
-                else:
-                    d += _wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
-        diag[rr] = d
-        cnt[rr] = q - rr * cap
+        cnt[rr], diag[rr] = _eq6_row(fidx[rr], x, y, kind, start, nbr, re, re2, Lx, scale,
+                                     plane, normal, wall_mode, l0, row, tcol, tval, rr * cap)
     return fidx, tcol, tval, cnt, cap, diag
 
 
@@ -281,6 +289,157 @@ def viscous_groups_eq6(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wal
                                                  normal, wall_mode, l0)
     first = np.arange(fidx.shape[0]) * cap
     return fidx, width_groups(tcol, tval, first, cnt), diag
+
+
+def viscous_group_buffers(m, cap):
+    """Buffers in which ``viscous_groups_eq6_kept`` keeps the width groups of ``m`` fluid rows of
+    at most ``cap`` entries from one step to the next: ``(slots, meta, cols, vals)``.
+
+    ``slots``: the place (entry offset) of each row in the groups held, its width there (-1:
+    none), and the row at each place, m each.  ``meta``: row_start, width and entry_start of
+    the groups, ``cap + 2`` places each, then the number of groups (-1: none held) and which
+    third of ``cols`` / ``vals`` holds their entries: the first two thirds take turns, and the
+    last holds a place of ``cap`` entries for each row that changed width.  Each group's
+    entries are followed by ``cap`` free places (see ``_eq6_rows_kept``)."""
+    slots = np.zeros(3 * m, dtype=np.int64)
+    slots[m:2 * m] = -1
+    meta = np.zeros(3 * (cap + 2) + 2, dtype=np.int64)
+    meta[-2] = -1
+    third = m * cap + (cap + 2) * cap
+    return (slots, meta, np.empty(3 * third, dtype=np.int32),
+            np.empty(3 * third, dtype=np.float64))
+
+
+@kernel(error_model="numpy")
+def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0, slots,
+                   meta, cols, vals):
+    """``_eq6_rows`` (its entries, their order, diag), each row written straight into its place
+    in the groups held.  A row is written there whether or not it has as many entries as it
+    had: one with more runs on into the places of the later rows of its group (rows are placed
+    in increasing order, so those are written afterwards) or into the free places after the
+    group; one whose count changed is then copied to its own place in the last third.  That
+    order is what makes this serial.  Returns (fidx, count, diag, rows that changed width)."""
+    row, fidx = _fluid_rows(kind)
+    m = fidx.shape[0]
+    G = (meta.shape[0] - 2) // 3
+    cap = G - 2
+    longest = 0
+    for i in range(kind.shape[0]):
+        if start[i + 1] - start[i] > longest:
+            longest = start[i + 1] - start[i]
+    if longest > cap or slots.shape[0] != 3 * m:
+        raise ValueError("viscous_group_buffers made for fewer entries or other fluid rows")
+    third = cols.shape[0] // 3
+    held = meta[-1] * third
+    spare = 2 * third
+    re2 = re * re
+    cnt = np.zeros(m, dtype=np.int64)
+    diag = np.empty(m, dtype=np.float64)
+    changed = 0
+    for rr in range(m):
+        w = slots[m + rr]
+        b = held + slots[rr] if w >= 0 else spare + rr * cap
+        q, diag[rr] = _eq6_row(fidx[rr], x, y, kind, start, nbr, re, re2, Lx, scale, plane,
+                               normal, wall_mode, l0, row, cols, vals, b)
+        if q != w:
+            changed += 1
+            if w >= 0:  # to its own place, before a later row of the group overwrites it
+                a = spare + rr * cap
+                for t in range(q):
+                    cols[a + t] = cols[b + t]
+                    vals[a + t] = vals[b + t]
+        cnt[rr] = q
+    return fidx, cnt, diag, changed
+
+
+@kernel()
+def _group_layout(count, slack):
+    """The layout of ``width_groups`` for rows of ``count`` entries, each group's entries
+    followed by ``slack`` free places: (groups, width, row_start, entry_start, group of each
+    width)."""
+    wmax = 0
+    for i in range(count.shape[0]):
+        if count[i] > wmax:
+            wmax = count[i]
+    rows_of = np.zeros(wmax + 1, dtype=np.int64)
+    for i in range(count.shape[0]):
+        rows_of[count[i]] += 1
+    ng = 0
+    for w in range(wmax + 1):
+        if rows_of[w] > 0:
+            ng += 1
+    width = np.empty(ng, dtype=np.int64)
+    row_start = np.zeros(ng + 1, dtype=np.int64)
+    entry_start = np.zeros(ng + 1, dtype=np.int64)
+    group_of = np.full(wmax + 1, -1, dtype=np.int64)
+    g = 0
+    for w in range(wmax + 1):
+        if rows_of[w] > 0:
+            width[g] = w
+            group_of[w] = g
+            row_start[g + 1] = row_start[g] + rows_of[w]
+            entry_start[g + 1] = entry_start[g] + rows_of[w] * w + slack
+            g += 1
+    return ng, width, row_start, entry_start, group_of
+
+
+@kernel()
+def _regroup(cnt, slots, meta, cols, vals):
+    """The rows grouped anew by their entry counts ``cnt``, in the layout of ``width_groups``
+    (plus the free places after each group), into the other of the first two thirds of
+    ``cols`` / ``vals``: each row's entries from its place in the groups held if it kept its
+    width, else from its own place in the last third (``_eq6_rows_kept``)."""
+    m = cnt.shape[0]
+    G = (meta.shape[0] - 2) // 3
+    cap = G - 2
+    third = cols.shape[0] // 3
+    src = meta[-1] * third
+    dst = (1 - meta[-1]) * third
+    g, width, row_start, entry_start, group_of = _group_layout(cnt, cap)
+    meta[0:g + 1] = row_start
+    meta[G:G + g] = width
+    meta[2 * G:2 * G + g + 1] = entry_start
+    fill = row_start[:g].copy()
+    for r in range(m):
+        c = cnt[r]
+        k = group_of[c]
+        t = fill[k]
+        fill[k] += 1
+        slots[2 * m + t] = r
+        e = dst + meta[2 * G + k] + (t - meta[k]) * c
+        a = src + slots[r] if slots[m + r] == c else 2 * third + r * cap
+        for q in range(c):
+            cols[e + q] = cols[a + q]
+            vals[e + q] = vals[a + q]
+        slots[r] = e - dst
+        slots[m + r] = c
+    meta[-2] = g
+    meta[-1] = 1 - meta[-1]
+
+
+@kernel()
+def viscous_groups_eq6_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0,
+                            slots, meta, cols, vals):
+    """``viscous_groups_eq6`` with the groups kept from one call to the next in
+    ``viscous_group_buffers``: the rows' entry counts stay the same from step to step far more
+    often than not (the counts of some rows change in 6-38 % of the steps of the 0.2 mm runs),
+    and while they do, each row is written straight into its place and the grouping copy of
+    ``width_groups`` (a quarter of the cost) is skipped.  Returns (fidx, groups, diag) as
+    ``viscous_groups_eq6``: the same rows in the same groups with the same entries (the layout
+    follows from the counts alone), each group's entries followed by free places that the
+    sub-steps do not read."""
+    m = slots.shape[0] // 3
+    G = (meta.shape[0] - 2) // 3
+    fidx, cnt, diag, changed = _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane,
+                                              normal, wall_mode, l0, slots, meta, cols, vals)
+    if changed > 0 or meta[-2] < 0:
+        _regroup(cnt, slots, meta, cols, vals)
+    ng = meta[-2]
+    b = meta[-1] * (cols.shape[0] // 3)
+    e = meta[2 * G + ng]
+    groups = (slots[2 * m:3 * m], meta[0:ng + 1], meta[G:G + ng], cols[b:b + e], vals[b:b + e],
+              meta[2 * G:2 * G + ng + 1])
+    return fidx, groups, diag
 
 
 @kernel()
@@ -343,29 +502,7 @@ def width_groups(col_src, val_src, first, count):
     padded ELL form (``_pack_ell``) no row carries padding: in the paper's runs rows hold 9-16
     fluid neighbours, 13.8 on average against the 16 of the longest."""
     n = count.shape[0]
-    wmax = 0
-    for i in range(n):
-        if count[i] > wmax:
-            wmax = count[i]
-    rows_of = np.zeros(wmax + 1, dtype=np.int64)
-    for i in range(n):
-        rows_of[count[i]] += 1
-    ng = 0
-    for w in range(wmax + 1):
-        if rows_of[w] > 0:
-            ng += 1
-    width = np.empty(ng, dtype=np.int64)
-    row_start = np.zeros(ng + 1, dtype=np.int64)
-    entry_start = np.zeros(ng + 1, dtype=np.int64)
-    slot = np.full(wmax + 1, -1, dtype=np.int64)
-    g = 0
-    for w in range(wmax + 1):
-        if rows_of[w] > 0:
-            width[g] = w
-            slot[w] = g
-            row_start[g + 1] = row_start[g] + rows_of[w]
-            entry_start[g + 1] = entry_start[g] + rows_of[w] * w
-            g += 1
+    ng, width, row_start, entry_start, slot = _group_layout(count, 0)
     rows = np.empty(n, dtype=np.int64)
     cols = np.empty(entry_start[ng], dtype=np.int32)
     vals = np.empty(entry_start[ng], dtype=np.float64)

@@ -136,6 +136,7 @@ class Simulation:
         self._xref = None
         self._common_key = None
         self._amg = AMGSolver()
+        self._vgroups = None  # the explicit viscous rows' groups, kept from step to step
         n_rows_max = int((self.kind != DUMMY).sum())
         solver = self.scheme.ppe_solver
         self._use_jacobi = (solver == "jacobi" or n_rows_max < 2 * self._amg.max_coarse
@@ -163,6 +164,11 @@ class Simulation:
             self._xsort, self._ysort = self.x.copy(), self.y.copy()
             self.resorts += 1
         self.start, self.nbr = start, nbr
+        cap = int(np.max(np.diff(start))) if start.size > 1 else 0
+        if self._vgroups is None or cap > self._vgroups_cap:  # room for the longest row
+            self._vgroups_cap = cap + 4
+            self._vgroups = pressure.viscous_group_buffers(int((self.kind == FLUID).sum()),
+                                                           self._vgroups_cap)
         self._xref, self._yref = self.x.copy(), self.y.copy()
         self.rebuilds += 1
         self.timers["neighbours"] += _time.perf_counter() - t0
@@ -230,7 +236,8 @@ class Simulation:
                 s.collision_restitution, self.lc.n0, self.lc.count0, s.surface_beta_pnd,
                 s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
                 s.source == "mixed", self.mixed_pnd_weight(dt), self.lc.laplacian_coef,
-                s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"])
+                s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"],
+                *self._vgroups)
 
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
@@ -329,7 +336,7 @@ class Simulation:
         vres, viters = stepper.viscous_stage(
             x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
             self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
-            self.fy, s.viscosity == "implicit", self.surface)
+            self.fy, s.viscosity == "implicit", self.surface, *self._vgroups)
         stepper._move(x, y, u, v, kind, dt)
         # the pair pass writes the PND and neighbour count too (as in stepper.predict)
         ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(

@@ -14,7 +14,7 @@ import math
 from numba import prange
 
 from . import boundaries, operators, pressure
-from .jit import kernel
+from .jit import PARALLEL, kernel
 from .kernels import FLUID
 
 
@@ -72,13 +72,20 @@ def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_
 
 @kernel()
 def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface):
+                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface, vslots, vmeta, vcols,
+                  vvals):
     """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
-    relative residual, its total iterations); explicit: (0, nsub)."""
+    relative residual, its total iterations); explicit: (0, nsub).  ``vslots`` .. ``vvals``:
+    the explicit rows' groups kept from the last step (``pressure.viscous_group_buffers``)."""
     if not implicit:
         if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
-            fidx, groups, d = pressure.viscous_groups_eq6(x, y, kind, start, nbr, re, Lx,
-                                                          lap_coef, plane, normal, wall_mode, l0)
+            if PARALLEL:  # a parallel pass, grouped anew
+                fidx, groups, d = pressure.viscous_groups_eq6(
+                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0)
+            else:  # serial: the groups kept from the last step, rows written in place
+                fidx, groups, d = pressure.viscous_groups_eq6_kept(
+                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0,
+                    vslots, vmeta, vcols, vvals)
         else:
             fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
                                                  lap_coef, lap_mode, wall_mode, l0, surface)
@@ -108,12 +115,12 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
 def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
             l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
             beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
-            diag_extra, divu, un, vn):
+            diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
     """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
     matrix in ELL form: ``pressure.assemble_ppe_ell``)."""
     vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
                                  lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
-                                 surface)
+                                 surface, vslots, vmeta, vcols, vvals)
     _move(x, y, u, v, kind, dt)
     ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
                                                          collision, pnd, count)
@@ -148,8 +155,8 @@ def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over
 def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                 wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
                 count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
-                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, rtol, maxiter, clip_mode, grad_mode,
-                gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
+                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals, rtol,
+                maxiter, clip_mode, grad_mode, gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
     """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
     (``pressure.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
@@ -157,7 +164,8 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
      viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                        wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
                        coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
-                       mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn)
+                       mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta,
+                       vcols, vvals)
     sol = pressure.guess_rows(p, h1, h2, guess_order, row, nrow)
     it, res = pressure.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
