@@ -80,7 +80,7 @@ def main():
             s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
             s.wall_mode, s.l0)
         timed("    Eq. 6 rows grouped by width", build)
-        timed("    the same, groups kept from the last step", lambda: (  # the step's builder
+        timed("    the same, groups kept", lambda: (  # the serial step's builder
             pressure.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
                                              s.lap_coef, s.plane, s.normal, s.wall_mode, s.l0,
                                              *s._vgroups)))
