@@ -27,7 +27,7 @@ def main():
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     import numpy as np
 
-    from mpsflow import linsolve, operators, pressure, stepper
+    from mpsflow import jit, linsolve, operators, pressure, stepper
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
 
@@ -76,14 +76,15 @@ def main():
         s.scheme.viscosity == "implicit", s.surface, *s._vgroups), restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
     if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
-        build = lambda: pressure.viscous_groups_eq6(  # noqa: E731 (the production builder)
+        build = lambda: pressure.viscous_groups_eq6(  # noqa: E731 (the parallel step's builder)
             s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
             s.wall_mode, s.l0)
         timed("    Eq. 6 rows grouped by width", build)
-        timed("    the same, groups kept", lambda: (  # the serial step's builder
-            pressure.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
-                                             s.lap_coef, s.plane, s.normal, s.wall_mode, s.l0,
-                                             *s._vgroups)))
+        if not jit.PARALLEL:  # the serial step's builder (pressure.viscous_groups_eq6_kept)
+            timed("    the same, groups kept", lambda: (
+                pressure.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
+                                                 s.lap_coef, s.plane, s.normal, s.wall_mode,
+                                                 s.l0, *s._vgroups)))
         fidx, groups, vd = build()
         uf, vf = s.u[fidx], s.v[fidx]
         timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps_grouped(

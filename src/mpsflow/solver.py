@@ -24,7 +24,7 @@ import numpy as np
 from . import boundaries, operators, pressure, stepper
 from .cases import Layout, build
 from .compile_lock import compile_lock
-from .jit import kernel
+from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
 from .neighbours import neighbour_list
@@ -164,11 +164,15 @@ class Simulation:
             self._xsort, self._ysort = self.x.copy(), self.y.copy()
             self.resorts += 1
         self.start, self.nbr = start, nbr
+        # the buffers of the serial explicit Eq. 6 sub-steps (stepper.viscous_stage), with room
+        # for the longest row; other steps never read them and get empty ones
         cap = int(np.max(np.diff(start))) if start.size > 1 else 0
-        if self._vgroups is None or cap > self._vgroups_cap:  # room for the longest row
-            self._vgroups_cap = cap + 4
-            self._vgroups = pressure.viscous_group_buffers(int((self.kind == FLUID).sum()),
-                                                           self._vgroups_cap)
+        kept = (not PARALLEL and self.lap_mode == operators.LAP_ORIGINAL
+                and self.scheme.viscosity == "explicit")
+        if self._vgroups is None or (kept and cap > self._vgroups_cap):
+            self._vgroups_cap = cap + 4 if kept else 0
+            m = int((self.kind == FLUID).sum()) if kept else 0
+            self._vgroups = pressure.viscous_group_buffers(m, self._vgroups_cap)
         self._xref, self._yref = self.x.copy(), self.y.copy()
         self.rebuilds += 1
         self.timers["neighbours"] += _time.perf_counter() - t0
