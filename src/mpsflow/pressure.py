@@ -208,6 +208,16 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     return fidx, rowlen, indices, a, diag
 
 
+@kernel()
+def longest_row(start):
+    """Entries of the longest row of the CSR neighbour list with row starts ``start``."""
+    longest = 0
+    for i in range(start.shape[0] - 1):
+        if start[i + 1] - start[i] > longest:
+            longest = start[i + 1] - start[i]
+    return longest
+
+
 @kernel(inline="always", error_model="numpy")
 def _eq6_row(i, x, y, kind, start, nbr, re, re2, Lx, scale, plane, normal, wall_mode, l0, row,
              cols, vals, b):
@@ -243,10 +253,7 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
     row, fidx = _fluid_rows(kind)
     m = fidx.shape[0]
     re2 = re * re
-    cap = 1
-    for i in range(kind.shape[0]):
-        if start[i + 1] - start[i] > cap:
-            cap = start[i + 1] - start[i]
+    cap = max(longest_row(start), 1)
     tcol = np.empty(m * cap, dtype=np.int32)
     tval = np.empty(m * cap, dtype=np.float64)
     cnt = np.zeros(m, dtype=np.int64)
@@ -323,11 +330,7 @@ def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mo
     m = fidx.shape[0]
     G = (meta.shape[0] - 2) // 3
     cap = G - 2
-    longest = 0
-    for i in range(kind.shape[0]):
-        if start[i + 1] - start[i] > longest:
-            longest = start[i + 1] - start[i]
-    if longest > cap or slots.shape[0] != 3 * m:
+    if longest_row(start) > cap or slots.shape[0] != 3 * m:
         raise ValueError("viscous_group_buffers made for fewer entries or other fluid rows")
     third = cols.shape[0] // 3
     held = meta[-1] * third

@@ -166,7 +166,7 @@ class Simulation:
         self.start, self.nbr = start, nbr
         # the buffers of the serial explicit Eq. 6 sub-steps (stepper.viscous_stage), with room
         # for the longest row; other steps never read them and get empty ones
-        cap = int(np.max(np.diff(start))) if start.size > 1 else 0
+        cap = int(pressure.longest_row(start))
         kept = (not PARALLEL and self.lap_mode == operators.LAP_ORIGINAL
                 and self.scheme.viscosity == "explicit")
         if self._vgroups is None or (kept and cap > self._vgroups_cap):
@@ -245,7 +245,7 @@ class Simulation:
 
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
-        s, b = self.scheme, self._buf
+        s = self.scheme
         rebuild, resort = self._list_upkeep()
         if rebuild:
             self._rebuild(resort)
