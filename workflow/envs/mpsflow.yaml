@@ -8,6 +8,8 @@ dependencies:
   - numpy>=1.26
   - scipy>=1.11
   - numba>=0.59
+  - llvmlite
+  - pyamg>=5.0
   - xarray>=2024.1
   - netcdf4>=1.6
   - pandas>=2.0
