@@ -224,6 +224,50 @@ def test_atomic_writer_leaves_nothing_on_failure(tmp_path, monkeypatch):
     assert sorted(p.name for p in path.parent.iterdir()) == ["f.nc"]
 
 
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_every_atomic_writer_gives_the_umask_permissions(tmp_path):
+    """netCDF, text and figure files get 0666 & ~umask, as an ordinary open() would (mkstemp
+    makes its files 0600: a figure a collaborator cannot read, on a shared file system)."""
+    import matplotlib.pyplot as plt
+
+    from mpsflow import plots
+    from mpsflow.io import write_text_atomic
+
+    want = 0o666 & ~_umask()
+    write_netcdf_atomic(xr.Dataset({"a": ("x", np.arange(3.0))}), tmp_path / "a.nc")
+    write_text_atomic("x,y\n", tmp_path / "b.csv")
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    plots._save(fig, tmp_path / "c.png")
+    assert not plt.get_fignums(), "the figure was not closed"
+    assert (tmp_path / "c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ("a.nc", "b.csv", "c.png"):
+        assert (tmp_path / name).stat().st_mode & 0o777 == want, name
+
+
+def test_figure_writer_leaves_nothing_on_failure(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    from mpsflow import plots
+
+    def broken(self, target, *args, **kwargs):
+        Path(target).write_bytes(b"\x89PNG half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    fig, _ = plt.subplots()
+    with pytest.raises(OSError, match="disk full"):
+        plots._save(fig, tmp_path / "f.png")
+    assert list(tmp_path.iterdir()) == []
+    assert not plt.get_fignums()
+
+
 KILL_RUN = ["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.001",
             "--t-end", "2", "--output-interval", "0.01", "--threads", "1", "--quiet"]
 

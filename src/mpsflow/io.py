@@ -46,7 +46,7 @@ def provenance(config: dict | None = None) -> dict:
     return attrs
 
 
-def _atomic_write(path: str | os.PathLike, write) -> Path:
+def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, fsync it, give it the usual
     permissions (mkstemp makes it 0600) and rename it into place; on any failure remove it.
 
@@ -72,13 +72,13 @@ def _atomic_write(path: str | os.PathLike, write) -> Path:
 
 
 def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
-    """Write ``ds`` to ``path`` atomically (see ``_atomic_write``)."""
-    return _atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
+    """Write ``ds`` to ``path`` atomically (see ``atomic_write``)."""
+    return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
 
 
 def write_text_atomic(text: str, path: str | os.PathLike) -> Path:
     """Atomic counterpart of ``Path.write_text`` (tables, JSON)."""
-    return _atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def load_datasets(paths) -> list[xr.Dataset]:

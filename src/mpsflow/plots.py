@@ -9,8 +9,6 @@ Files are written atomically (temporary file, then rename).
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -20,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from .io import atomic_write  # noqa: E402
 from .metrics import fit_order  # noqa: E402
 
 CASE_TITLES = {"poiseuille": "Poiseuille flow", "falling_film": "falling film"}
@@ -28,20 +27,13 @@ _STYLE = {"snapshot": "-", "mean": "--"}
 
 
 def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp.png", dir=path.parent)
-    os.close(fd)
+    """Save ``fig`` as PNG at ``path`` through ``io.atomic_write`` (temporary file, fsync, the
+    umask's permissions, rename), then close it."""
     try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120,
+                                                          bbox_inches="tight"))
     finally:
         plt.close(fig)
-    return path
 
 
 def _title(case):

@@ -1,4 +1,5 @@
 """End-to-end: the real Snakefile on config/quick.yaml, outputs opened with xarray."""
+import os
 import re
 
 import numpy as np
@@ -71,6 +72,12 @@ def test_tables_and_figures(quick_results):
     for case in CASES:
         for name in FIGS:
             assert (quick_results / f"results/figures/{case}_{name}.png").stat().st_size > 5000
+    # every result file has the umask's permissions (not mkstemp's 0600)
+    mask = os.umask(0)
+    os.umask(mask)
+    modes = {str(p.relative_to(quick_results)): p.stat().st_mode & 0o777
+             for p in (quick_results / "results").rglob("*") if p.is_file()}
+    assert modes and all(m == 0o666 & ~mask for m in modes.values()), modes
     # every rule kept a log and a benchmark
     assert list((quick_results / "logs/simulate").rglob("*.log"))
     assert list((quick_results / "benchmarks/out/simulate").rglob("*.tsv"))
