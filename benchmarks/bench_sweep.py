@@ -2,8 +2,9 @@
 
 Runs the workflow from a fresh output directory twice: first with an empty numba cache (cold:
 every compiled function is built once, then loaded from the cache by later jobs), then, again
-from fresh outputs, with the cache filled (warm).  Prints both and writes
-benchmarks/out/sweep.json.  The full paper study takes 9-13 minutes per pass on this 2-core
+from fresh outputs, with the cache filled (warm).  Prints both, each with where its time went
+(the jobs' wall seconds from their ``benchmark:`` files, per rule and, for the simulations, per
+case and spacing), and writes benchmarks/out/sweep.json.  The full paper study takes 9-13 minutes per pass on this 2-core
 machine (docs/reliability.md has the measured sweeps):
 
     python benchmarks/bench_sweep.py                        # config.yaml, cold + warm
@@ -19,6 +20,7 @@ import shutil
 import subprocess
 import tempfile
 import time
+from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,6 +32,34 @@ def run(workdir: Path, configfile: Path, cache: Path, jobs: int) -> float:
     subprocess.run(["snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--configfile",
                     str(configfile), f"-j{jobs}", "--quiet"], check=True, env=env)
     return time.perf_counter() - t0
+
+
+def composition(workdir: Path) -> dict:
+    """Where a sweep's time went: the wall seconds of its jobs (each rule's ``benchmark:`` file),
+    summed per rule, and for the simulations per case and spacing.  Their total over the sweep's wall
+    time is how many cores were busy on average (at most the -j given)."""
+    groups = defaultdict(lambda: [0, 0.0])
+    for tsv in sorted((workdir / "benchmarks" / "out").rglob("*.tsv")):
+        rel = tsv.relative_to(workdir / "benchmarks" / "out")
+        rows = tsv.read_text().splitlines()
+        if len(rows) < 2:
+            continue
+        wall = float(rows[-1].split("\t")[0])
+        key = rel.parts[0]
+        if key.startswith("simulate") and len(rel.parts) == 4:  # simulate/case/angle/dx.tsv
+            key += f" {rel.parts[1]} {tsv.stem[2:]} m"
+        groups[key][0] += 1
+        groups[key][1] += wall
+    return {k: {"jobs": n, "wall_s": round(w, 2)} for k, (n, w) in sorted(groups.items())}
+
+
+def print_composition(comp: dict, total_s: float):
+    jobs_s = sum(g["wall_s"] for g in comp.values())
+    print(f"  {'jobs':36s} {'count':>5s} {'wall s':>8s} {'share':>6s}")
+    for key, g in sorted(comp.items(), key=lambda kv: -kv[1]["wall_s"]):
+        print(f"  {key:36s} {g['jobs']:5d} {g['wall_s']:8.1f} {g['wall_s'] / jobs_s:6.1%}")
+    print(f"  {'all jobs':36s} {sum(g['jobs'] for g in comp.values()):5d} {jobs_s:8.1f}  "
+          f"= {jobs_s / total_s:.2f} cores busy on average over the {total_s:.0f} s")
 
 
 def main():
@@ -52,6 +82,8 @@ def main():
             out[f"{mode}_s"] = run(work, cfg, cache, a.jobs)
             print(f"{mode}: snakemake -j{a.jobs} took {out[f'{mode}_s']:.1f} s "
                   f"(numba cache {'empty' if mode == 'cold' else 'filled'})", flush=True)
+            out[f"{mode}_jobs"] = composition(work)
+            print_composition(out[f"{mode}_jobs"], out[f"{mode}_s"])
             if mode == "cold":
                 t0 = time.perf_counter()
                 subprocess.run(["snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(work),
