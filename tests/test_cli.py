@@ -1,4 +1,5 @@
-"""`mpsflow simulate` refuses bad input before any compute (issue 5, item 1).
+"""`mpsflow simulate` refuses bad input before any compute (issue 5, item 1); `mpsflow analyse`
+compares a run file with the series solution and refuses bad input the same way.
 
 Every case must exit with status 2 and print ONE line that names the key, the bad value and what is
 allowed, with no traceback, and leave no output file and no output directory behind.  Most cases run
@@ -244,3 +245,79 @@ def test_config_error_key_is_the_option_its_message_starts_with():
     assert bad_choice.value.key == "gradient"
     assert ConfigError("--set 'a': expected key=value").key == ""
     assert ConfigError("unknown option 'x'; allowed: ...").key == ""
+
+
+# ---- mpsflow analyse ------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """A 0.2 s channel run at 1 mm (a few seconds), written by `mpsflow simulate`."""
+    out = tmp_path_factory.mktemp("analyse") / "run.nc"
+    assert main(BASE + ["--angle", "15", "--t-end", "0.2", "--output-interval", "0.01",
+                        "--out", str(out)]) == 0
+    return out
+
+
+def test_analyse_prints_and_writes_what_the_pipeline_computes(short_run, tmp_path, capsys):
+    import numpy as np
+    import xarray as xr
+
+    from mpsflow.study import analyse_run
+
+    out = tmp_path / "analysis.nc"
+    assert main(["analyse", str(short_run), "--t-compare", "0.2", "--mean-window", "0.1",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    with xr.open_dataset(short_run) as run:
+        want = analyse_run(run.load(), t_compare=0.2, mean_window=0.1)
+    with xr.open_dataset(out) as got:
+        for var in ("error_pct", "delta_nu", "delta_nu_rel", "vx_sim", "vx_exact"):
+            np.testing.assert_array_equal(got[var].values, want[var].values, err_msg=var)
+        assert got.attrs["window_start"] == pytest.approx(0.1) and got.attrs["n_window_times"] == 11
+    assert "poiseuille, 15 deg, l0 = 0.001 m" in text
+    for comp in ("snapshot", "mean"):
+        err = float(want["error_pct"].sel(comparison=comp))
+        line = next(ln for ln in text.splitlines() if ln.strip().startswith(comp))
+        assert f"{err:.4g} %" in line, (line, err)
+    # defaults: the run's last output, and a window of half of it
+    assert main(["analyse", str(short_run)]) == 0
+    assert "t = 0.2 s and the mean over [0.1, 0.2] s (11 outputs)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, expect", [
+    (["--t-compare", "0.155"], ["--t-compare=0.155", "not an output time", "nearest: 0.15"]),
+    (["--t-compare", "0.5"], ["--t-compare=0.5", "past the end", "0.2"]),
+    (["--mean-window", "0.3"], ["--mean-window=0.3", "before the first output"]),
+    (["--mean-window", "-1"], ["--mean-window=-1.0", ">= 0"]),
+    (["--eta-points", "1"], ["--eta-points=1", ">= 2"]),
+    (["--delta-nu-bounds", "2", "1"], ["--delta-nu-bounds=2.0 1.0", "0 < LO < HI"]),
+    (["--y-position", "top"], ["--y-position", "top", "mean", "nominal"]),
+    (["--out", "x.txt"], ["--out='", "x.txt", ".nc"]),
+])
+def test_analyse_refuses_bad_input_naming_the_option(short_run, tmp_path, capsys, monkeypatch,
+                                                     extra, expect):
+    monkeypatch.chdir(tmp_path)
+    argv = ["analyse", str(short_run)] + extra
+    if "--out" not in extra:
+        argv += ["--out", str(tmp_path / "a.nc")]
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors (choices)
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    for piece in expect:
+        assert piece in err, (piece, err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_analyse_refuses_a_file_that_is_not_a_run(tmp_path, capsys):
+    import xarray as xr
+
+    other = tmp_path / "summary.nc"
+    xr.Dataset({"error_pct": ("case", [1.0])}).to_netcdf(other)
+    for path, piece in ((other, "is not an mpsflow run file"),
+                        (tmp_path / "missing.nc", "must be an existing .nc run file")):
+        assert main(["analyse", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert f"RUN={str(path)!r}" in err and piece in err, err

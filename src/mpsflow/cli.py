@@ -1,4 +1,5 @@
-"""Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``.
+"""Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``,
+then ``mpsflow analyse run.nc`` (its error and delta-nu against the series solution).
 
 User errors (bad option, unknown key, impossible value, an --out that cannot be written) exit with
 status 2 and one message that names the key, the value and what is allowed, before any compute and
@@ -131,6 +132,68 @@ def _cmd_simulate(args):
     return 0
 
 
+def _cmd_analyse(args):
+    """One run file against the series solution (``study.analyse_run``): prints the error and
+    the fitted delta-nu of the snapshot and of the window mean; ``--out`` keeps the analysis."""
+    run_path = Path(args.run)
+    if run_path.suffix != ".nc" or not run_path.is_file():
+        raise ConfigError(f"RUN={args.run!r} must be an existing .nc run file (mpsflow simulate "
+                          f"--out ...)")
+    out = check_out(args.out) if args.out else None
+    for name in ("t_compare", "mean_window"):
+        val = getattr(args, name)
+        if val is not None and not val >= 0:
+            raise ConfigError(f"--{name.replace('_', '-')}={val!r} must be >= 0 (s)")
+    if args.eta_points < 2:
+        raise ConfigError(f"--eta-points={args.eta_points!r} must be an integer >= 2")
+    lo, hi = args.delta_nu_bounds
+    if not 0 < lo < hi:
+        raise ConfigError(f"--delta-nu-bounds={lo!r} {hi!r} must satisfy 0 < LO < HI "
+                          f"(multiples of nu)")
+    import xarray as xr
+
+    from .io import write_netcdf_atomic
+    from .study import analyse_run
+
+    try:
+        run = xr.load_dataset(run_path)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"RUN={args.run!r} cannot be read as netCDF ({exc})") from None
+    if "vx" not in run or "time" not in run.coords:
+        raise ConfigError(f"RUN={args.run!r} is not an mpsflow run file: it has no vx(time, y) "
+                          f"(variables: {sorted(run.data_vars)})")
+    times = run["time"].values
+    t_compare = float(times[-1]) if args.t_compare is None else args.t_compare
+    window = t_compare / 2 if args.mean_window is None else args.mean_window
+    try:
+        ds = analyse_run(run, t_compare=t_compare, mean_window=window,
+                         eta_points=args.eta_points, delta_nu_bounds=(lo, hi),
+                         y_position=args.y_position)
+    except ValueError as exc:  # t_compare not an output time, window before t = 0, ...
+        msg = str(exc)
+        for key in ("t_compare", "mean_window"):
+            msg = msg.replace(f"{key}=", f"--{key.replace('_', '-')}=")
+        raise ConfigError(f"{args.run}: {msg}") from None
+    a = ds.attrs
+    print(f"{a['case']}, {a['angle']:g} deg, l0 = {a['spacing']:g} m: the snapshot at "
+          f"t = {t_compare:g} s and the mean over [{a['window_start']:g}, {t_compare:g}] s "
+          f"({a['n_window_times']} outputs) against the series solution")
+    for comp in ds["comparison"].values:
+        one = ds.sel(comparison=comp)
+        bound = "  (at a bound of the fit)" if int(one["delta_nu_at_bound"]) else ""
+        print(f"  {comp:8s}  error {float(one['error_pct']):8.4g} %   delta_nu "
+              f"{float(one['delta_nu']):+.4g} m2/s = {float(one['delta_nu_rel']):+.4g} nu{bound}")
+    if out is not None:
+        try:
+            write_netcdf_atomic(ds, out)
+        except OSError as exc:
+            print(f"mpsflow: error: could not write --out={args.out!r}: {exc}; no file was left "
+                  f"there", file=sys.stderr)
+            return 1
+        print(f"  wrote {out}")
+    return 0
+
+
 def _cmd_options(args):
     print("run options (RunParams):")
     for k, v in RunParams().to_dict().items():
@@ -163,6 +226,23 @@ def make_parser():
     s.add_argument("--quiet", action="store_true", help="no progress messages")
     s.add_argument("--out", required=True, help="output .nc file (written atomically)")
     s.set_defaults(func=_cmd_simulate)
+    a = sub.add_parser("analyse", help="compare one run file with the series solution: error "
+                                       "and fitted delta-nu (paper Figs. 5, 6, 9, 10)")
+    a.error = p.error
+    a.add_argument("run", metavar="RUN", help="a run file written by `mpsflow simulate`")
+    a.add_argument("--t-compare", type=float, default=None,
+                   help="comparison time in s, an output time of the run (default: its last)")
+    a.add_argument("--mean-window", type=float, default=None,
+                   help="length in s of the averaging window that ends at --t-compare "
+                        "(default: half of --t-compare, as in config.yaml)")
+    a.add_argument("--eta-points", type=int, default=51, help="points of the y/L grid")
+    a.add_argument("--delta-nu-bounds", type=float, nargs=2, default=(0.02, 50.0),
+                   metavar=("LO", "HI"), help="search interval of the delta-nu fit, multiples "
+                                              "of nu (default 0.02 50)")
+    a.add_argument("--y-position", choices=("mean", "nominal"), default="mean",
+                   help="compare each layer at its measured mean height (default) or at j l0")
+    a.add_argument("--out", default=None, help="write the analysis dataset here (.nc, atomic)")
+    a.set_defaults(func=_cmd_analyse)
     o = sub.add_parser("options", help="list every run and scheme option with its default")
     o.set_defaults(func=_cmd_options)
     return p

@@ -127,10 +127,11 @@ def _set_attrs(ds: xr.Dataset) -> xr.Dataset:
 def _time_index(times: np.ndarray, t: float, what: str = "t_compare") -> int:
     tol = 1e-9 * max(1.0, abs(t))
     if t > times[-1] + tol:
-        raise ValueError(f"{what}={t!r} s is past the end of the run (last output at {times[-1]!r} s)")
+        raise ValueError(f"{what}={t!r} s is past the end of the run (last output at "
+                         f"{float(times[-1])!r} s)")
     hit = np.flatnonzero(np.abs(times - t) <= tol)
     if hit.size == 0:
-        near = times[np.argmin(np.abs(times - t))]
+        near = float(times[np.argmin(np.abs(times - t))])
         raise ValueError(f"{what}={t!r} s is not an output time of the run (nearest: {near!r} s)")
     return int(hit[0])
 
@@ -202,7 +203,7 @@ def analyse_run(
     if t_start < times[0] - tol:
         raise ValueError(
             f"mean_window={mean_window!r} s starts at {t_start!r} s, before the first output "
-            f"({times[0]!r} s)"
+            f"({float(times[0])!r} s)"
         )
     win = np.flatnonzero((times >= t_start - tol) & (times <= float(t_compare) + tol))
 
