@@ -94,3 +94,15 @@ def test_the_check_sees_an_undeclared_import(tmp_path):
     assert _imported_modules(tmp_path / "a.py") == {"os", "pyamg"}
     assert _imported_modules(tmp_path / "b.smk") == {"yaml"}
     assert "pyamg" in _declared(())
+
+
+def test_the_conda_environment_lists_the_package_dependencies():
+    """`snakemake --sdm conda` builds its environment from workflow/envs/mpsflow.yaml, which
+    then pip-installs the package: every dependency pyproject declares must be in it, so the
+    conda solver (not pip inside it) provides the compiled ones."""
+    import yaml
+
+    env = yaml.safe_load((ROOT / "workflow" / "envs" / "mpsflow.yaml").read_text())
+    conda = {_requirement_name(d) for d in env["dependencies"] if isinstance(d, str)}
+    missing = sorted(_declared(()) - conda)
+    assert not missing, f"workflow/envs/mpsflow.yaml lacks {missing} (conda has {sorted(conda)})"
