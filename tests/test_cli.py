@@ -288,6 +288,7 @@ def test_analyse_prints_and_writes_what_the_pipeline_computes(short_run, tmp_pat
     (["--t-compare", "0.5"], ["--t-compare=0.5", "past the end", "0.2"]),
     (["--mean-window", "0.3"], ["--mean-window=0.3", "before the first output"]),
     (["--mean-window", "-1"], ["--mean-window=-1.0", ">= 0"]),
+    (["--t-compare", "0"], ["--t-compare=0.0", "> 0", "rest"]),
     (["--eta-points", "1"], ["--eta-points=1", ">= 2"]),
     (["--delta-nu-bounds", "2", "1"], ["--delta-nu-bounds=2.0 1.0", "0 < LO < HI"]),
     (["--y-position", "top"], ["--y-position", "top", "mean", "nominal"]),

@@ -140,10 +140,11 @@ def _cmd_analyse(args):
         raise ConfigError(f"RUN={args.run!r} must be an existing .nc run file (mpsflow simulate "
                           f"--out ...)")
     out = check_out(args.out) if args.out else None
-    for name in ("t_compare", "mean_window"):
-        val = getattr(args, name)
-        if val is not None and not val >= 0:
-            raise ConfigError(f"--{name.replace('_', '-')}={val!r} must be >= 0 (s)")
+    if args.t_compare is not None and not args.t_compare > 0:
+        raise ConfigError(f"--t-compare={args.t_compare!r} must be > 0 (s): the runs start from "
+                          f"rest, where there is nothing to compare")
+    if args.mean_window is not None and not args.mean_window >= 0:
+        raise ConfigError(f"--mean-window={args.mean_window!r} must be >= 0 (s)")
     if args.eta_points < 2:
         raise ConfigError(f"--eta-points={args.eta_points!r} must be an integer >= 2")
     lo, hi = args.delta_nu_bounds
