@@ -4,8 +4,8 @@ Runs the workflow from a fresh output directory twice: first with an empty numba
 every compiled function is built once, then loaded from the cache by later jobs), then, again
 from fresh outputs, with the cache filled (warm).  Prints both, each with where its time went
 (the jobs' wall seconds from their ``benchmark:`` files, per rule and, for the simulations, per
-case and spacing), and writes benchmarks/out/sweep.json.  The full paper study takes 9-13 minutes per pass on this 2-core
-machine (docs/reliability.md has the measured sweeps):
+case and spacing), and writes benchmarks/out/sweep.json.  The full paper study takes 9-13
+minutes per pass on this 2-core machine (docs/reliability.md has the measured sweeps):
 
     python benchmarks/bench_sweep.py                        # config.yaml, cold + warm
     python benchmarks/bench_sweep.py --configfile config/quick.yaml
@@ -36,8 +36,8 @@ def run(workdir: Path, configfile: Path, cache: Path, jobs: int) -> float:
 
 def composition(workdir: Path) -> dict:
     """Where a sweep's time went: the wall seconds of its jobs (each rule's ``benchmark:`` file),
-    summed per rule, and for the simulations per case and spacing.  Their total over the sweep's wall
-    time is how many cores were busy on average (at most the -j given)."""
+    summed per rule, and for the simulations per case and spacing.  Their total over the
+    sweep's wall time is how many cores were busy on average (at most the -j given)."""
     groups = defaultdict(lambda: [0, 0.0])
     for tsv in sorted((workdir / "benchmarks" / "out").rglob("*.tsv")):
         rel = tsv.relative_to(workdir / "benchmarks" / "out")

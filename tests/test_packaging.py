@@ -77,8 +77,7 @@ def test_every_third_party_import_is_a_declared_dependency():
             for mod in sorted(_imported_modules(path)):
                 if mod in sys.stdlib_module_names or mod in local or mod == "__future__":
                     continue
-                # an optional plugin probed in a subprocess string is not an import; every
-                # module imported here must be installed, and by a declared distribution
+                # installed, and by a distribution this group may rely on
                 owners = {d.lower().replace("_", "-") for d in dists.get(mod, [])}
                 if not owners & declared:
                     missing.append(f"{path.relative_to(ROOT)} imports {mod!r} "

@@ -93,6 +93,20 @@ def build_options(args) -> tuple[RunParams, Scheme]:
     return params, scheme
 
 
+def _write_out(ds, out: Path, raw: str) -> bool:
+    """Write ``ds`` to the checked ``--out`` atomically; on failure say so (the atomic writer
+    leaves nothing there) and return False, for exit status 1."""
+    from .io import write_netcdf_atomic
+
+    try:
+        write_netcdf_atomic(ds, out)
+    except OSError as exc:
+        print(f"mpsflow: error: could not write --out={raw!r}: {exc}; no file was left there",
+              file=sys.stderr)
+        return False
+    return True
+
+
 def _cmd_simulate(args):
     params, scheme = build_options(args)
     if args.threads < 1:
@@ -109,7 +123,6 @@ def _cmd_simulate(args):
             f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
             f"(NUMBA_NUM_THREADS)")
     numba.set_num_threads(args.threads)
-    from .io import write_netcdf_atomic
     from .solver import Simulation, SimulationError
 
     sim = Simulation(params, scheme, progress=not args.quiet)
@@ -118,11 +131,7 @@ def _cmd_simulate(args):
     except SimulationError as exc:
         print(f"mpsflow: simulation failed: {exc}", file=sys.stderr)
         return 3
-    try:
-        write_netcdf_atomic(rec.to_dataset(sim), out)
-    except OSError as exc:
-        print(f"mpsflow: error: could not write --out={args.out!r}: {exc}; no file was left "
-              f"there", file=sys.stderr)
+    if not _write_out(rec.to_dataset(sim), out, args.out):
         return 1
     st = sim.stats()
     if not args.quiet:
@@ -153,7 +162,6 @@ def _cmd_analyse(args):
                           f"(multiples of nu)")
     import xarray as xr
 
-    from .io import write_netcdf_atomic
     from .study import analyse_run
 
     try:
@@ -185,11 +193,7 @@ def _cmd_analyse(args):
         print(f"  {comp:8s}  error {float(one['error_pct']):8.4g} %   delta_nu "
               f"{float(one['delta_nu']):+.4g} m2/s = {float(one['delta_nu_rel']):+.4g} nu{bound}")
     if out is not None:
-        try:
-            write_netcdf_atomic(ds, out)
-        except OSError as exc:
-            print(f"mpsflow: error: could not write --out={args.out!r}: {exc}; no file was left "
-                  f"there", file=sys.stderr)
+        if not _write_out(ds, out, args.out):
             return 1
         print(f"  wrote {out}")
     return 0
