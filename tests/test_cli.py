@@ -322,3 +322,23 @@ def test_analyse_refuses_a_file_that_is_not_a_run(tmp_path, capsys):
         assert main(["analyse", str(path)]) == 2
         err = capsys.readouterr().err
         assert f"RUN={str(path)!r}" in err and piece in err, err
+
+
+def test_a_failed_write_exits_1_and_leaves_no_file(short_run, tmp_path, capsys, monkeypatch):
+    """Both commands write --out through cli._write_out: a disk that fails mid-write gives
+    status 1, says so, and leaves nothing at --out."""
+    import xarray as xr
+
+    def broken(self, target, *args, **kwargs):
+        Path(target).write_bytes(b"CDF half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", broken)
+    out = tmp_path / "a.nc"
+    assert main(["analyse", str(short_run), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "could not write --out=" in err and "disk full" in err, err
+    assert main(BASE + ["--t-end", "0.02", "--output-interval", "0.01", "--out",
+                        str(tmp_path / "r.nc")]) == 1
+    assert "could not write --out=" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
