@@ -142,6 +142,11 @@ def main():
     rows, others = [], []
     hdr = (f"{'case':13s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} {'ns/p-s':>7s} "
            f"{'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
+    sys.path.insert(0, str(SRC))  # this checkout's package, as in the children
+    from mpsflow.io import host_description
+
+    host = host_description()  # the parent's: an --against checkout may predate it
+    print(f"host: {host}")
     print(hdr)
     for case, cols in runs:
         cmd = [sys.executable, __file__, "--_one", f"{case},{spacing},{cols}", "--steps",
@@ -155,7 +160,8 @@ def main():
         ratios = []
         for pin in pins:
             procs = [_start(cmd, src, cpu) for src, cpu in zip(sources, pin)]
-            got = [_result(p, src) | {"cpu": cpu} for p, src, cpu in zip(procs, sources, pin)]
+            got = [_result(p, src) | {"cpu": cpu, "host": host}
+                   for p, src, cpu in zip(procs, sources, pin)]
             rows.append(got[0])
             others += got[1:]
             for r, label in zip(got, ("", "  (--against)")):

@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -69,7 +70,11 @@ def main():
     ap.add_argument("--only", choices=["cold", "warm"], default=None)
     a = ap.parse_args()
     cfg = Path(a.configfile).resolve()
-    out = {"configfile": str(cfg), "jobs": a.jobs}
+    sys.path.insert(0, str(ROOT / "src"))  # this checkout's package
+    from mpsflow.io import host_description
+
+    out = {"configfile": str(cfg), "jobs": a.jobs, "host": host_description()}
+    print(f"host: {host_description()}", flush=True)
     with tempfile.TemporaryDirectory(prefix="mpsflow-sweep-") as tmp:
         tmp = Path(tmp)
         cache = tmp / "numba-cache"

@@ -380,3 +380,18 @@ def test_bad_config_value_stops_pipeline(tmp_path, key, value, expect):
     assert expect in text, text[-2000:]
     assert "Traceback" not in text
     assert not (wd / "results").exists()
+
+
+def test_a_run_file_names_the_host_its_times_were_measured_on(one_thread):
+    """wall_time_s means little without the processor: the run file carries ``host``."""
+    from mpsflow.io import host_description
+
+    ds = _run_inprocess()
+    assert ds.attrs["host"] == host_description()
+    assert f"{os.cpu_count()} logical CPUs" in ds.attrs["host"]
+    if os.path.exists("/proc/cpuinfo"):
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")),
+                         None)
+        if model:
+            assert ds.attrs["host"].startswith(model)

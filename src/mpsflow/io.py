@@ -4,6 +4,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
+import platform
 import subprocess
 import tempfile
 from pathlib import Path
@@ -29,6 +30,31 @@ def git_commit(path: str | os.PathLike | None = None) -> str:
     except (OSError, subprocess.SubprocessError):
         pass
     return "unknown"
+
+
+def host_description() -> str:
+    """The processor a run's timings were measured on, e.g. ``AMD EPYC (family 23, model 49),
+    2 logical CPUs, Linux x86_64``: the ``wall_time_s`` of two runs compare only on one host
+    (docs/reliability.md has the same code at 1.6x the cost per particle-step on two hosts)."""
+    model, family, number = platform.processor() or "unknown processor", None, None
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                key, _, val = line.partition(":")
+                key, val = key.strip(), val.strip()
+                if key == "model name":
+                    model = val
+                elif key == "cpu family":
+                    family = val
+                elif key == "model":
+                    number = val
+                elif not key and model != "unknown processor":
+                    break  # the first processor's block is enough
+    except OSError:
+        pass
+    ident = f" (family {family}, model {number})" if family and number else ""
+    return (f"{model}{ident}, {os.cpu_count()} logical CPUs, "
+            f"{platform.system()} {platform.machine()}")
 
 
 def provenance(config: dict | None = None) -> dict:

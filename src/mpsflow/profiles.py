@@ -11,7 +11,7 @@ import json
 import numpy as np
 import xarray as xr
 
-from .io import provenance
+from .io import host_description, provenance
 from .kernels import FLUID
 
 
@@ -93,6 +93,7 @@ class ProfileRecorder:
         for k, v in sim.stats().items():
             attrs[k] = v
         attrs["phase_seconds"] = json.dumps({k: round(v, 6) for k, v in sim.timers.items()})
+        attrs["host"] = host_description()  # what wall_time_s was measured on
         if extra_attrs:
             attrs.update(extra_attrs)
         ds.attrs = attrs
