@@ -9,7 +9,7 @@ minutes per pass on this 2-core machine (docs/reliability.md has the measured sw
 
     python benchmarks/bench_sweep.py                        # config.yaml, cold + warm
     python benchmarks/bench_sweep.py --configfile config/quick.yaml
-    python benchmarks/bench_sweep.py --only cold
+    python benchmarks/bench_sweep.py --only cold --keep ../sweep-a   # keep the results
 """
 from __future__ import annotations
 
@@ -68,7 +68,13 @@ def main():
     ap.add_argument("--configfile", default=str(ROOT / "config.yaml"))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--only", choices=["cold", "warm"], default=None)
+    ap.add_argument("--keep", metavar="DIR",
+                    help="copy each pass's results/ and benchmark files to DIR/cold, DIR/warm "
+                         "(to compare two versions' tables; the sweep's own folder is removed)")
     a = ap.parse_args()
+    keep = Path(a.keep).resolve() if a.keep else None
+    if keep and any((keep / m).exists() for m in ("cold", "warm")):
+        raise SystemExit(f"--keep {a.keep}: {keep}/cold or {keep}/warm exists already")
     cfg = Path(a.configfile).resolve()
     sys.path.insert(0, str(ROOT / "src"))  # this checkout's package
     from mpsflow.io import host_description
@@ -89,6 +95,10 @@ def main():
                   f"(numba cache {'empty' if mode == 'cold' else 'filled'})", flush=True)
             out[f"{mode}_jobs"] = composition(work)
             print_composition(out[f"{mode}_jobs"], out[f"{mode}_s"])
+            if keep:
+                for sub in ("results", "benchmarks"):
+                    shutil.copytree(work / sub, keep / mode / sub)
+                print(f"  kept in {keep / mode}", flush=True)
             if mode == "cold":
                 t0 = time.perf_counter()
                 subprocess.run(["snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(work),

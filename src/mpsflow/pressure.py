@@ -399,9 +399,13 @@ def _regroup(cnt, slots, meta, cols, vals):
     src = meta[-1] * third
     dst = (1 - meta[-1]) * third
     g, width, row_start, entry_start, group_of = _group_layout(cnt, cap)
-    meta[0:g + 1] = row_start
-    meta[G:G + g] = width
-    meta[2 * G:2 * G + g + 1] = entry_start
+    # element by element: a slice assignment compiles numba's shape-mismatch error message
+    # (2.4 s of a cold cache's ~46 s here, for copies whose shapes always agree)
+    for k in range(g + 1):
+        meta[k] = row_start[k]
+        meta[2 * G + k] = entry_start[k]
+    for k in range(g):
+        meta[G + k] = width[k]
     fill = row_start[:g].copy()
     for r in range(m):
         c = cnt[r]
