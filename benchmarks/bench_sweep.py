@@ -35,6 +35,19 @@ def run(workdir: Path, configfile: Path, cache: Path, jobs: int) -> float:
     return time.perf_counter() - t0
 
 
+def fill_cache(cache: Path, tmp: Path):
+    """Compile into ``cache`` as the sweep's runs do: a few steps of the finest channel (the AMG
+    path) and of the coarsest (the fused Jacobi-CG step), for ``--only warm``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), NUMBA_NUM_THREADS="1")
+    for case, spacing in (("poiseuille", "0.0002"), ("falling_film", "0.001")):
+        res = subprocess.run(["mpsflow", "simulate", "--case", case, "--angle", "5", "--spacing",
+                              spacing, "--t-end", "0.01", "--output-interval", "0.01",
+                              "--threads", "1", "--out", str(tmp / f"fill-{case}.nc")],
+                             env=env, capture_output=True, text=True)
+        if res.returncode:
+            raise SystemExit(f"filling the numba cache failed ({case}, {spacing} m):\n{res.stderr}")
+
+
 def composition(workdir: Path) -> dict:
     """Where a sweep's time went: the wall seconds of its jobs (each rule's ``benchmark:`` file),
     summed per rule, and for the simulations per case and spacing.  Their total over the
@@ -90,6 +103,8 @@ def main():
             work = tmp / mode
             if mode == "cold" and cache.exists():
                 shutil.rmtree(cache)
+            if mode == "warm" and not cache.exists():  # --only warm: fill it first
+                fill_cache(cache, tmp)
             out[f"{mode}_s"] = run(work, cfg, cache, a.jobs)
             print(f"{mode}: snakemake -j{a.jobs} took {out[f'{mode}_s']:.1f} s "
                   f"(numba cache {'empty' if mode == 'cold' else 'filled'})", flush=True)
