@@ -233,6 +233,19 @@ RS_THETA = 0.1
 RS_SECOND_PASS = True
 
 
+def coarse_inverse(A):
+    """The pseudo-inverse of the coarsest level's matrix (dense, at most ``max_coarse`` rows),
+    computed on one BLAS thread.  OpenBLAS splits LAPACK's work by its thread count, and on some
+    processors (seen on an AMD EPYC, Zen 2, for matrices of 57 rows and more) the bits of the
+    result then depend on it: a run with ``OMP_NUM_THREADS=2`` differed from one with 1 in the
+    16th digit.  One thread here keeps every run's results independent of the thread settings
+    (``tests/test_reliability.py``); at this size threads buy nothing."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return np.linalg.pinv(A.toarray())
+
+
 def _concat(arrays, dtype):
     """One flat array of ``arrays`` and the offsets of each (len(arrays) + 1)."""
     arrays = [np.ascontiguousarray(a, dtype=dtype).ravel() for a in arrays]
@@ -291,8 +304,7 @@ class _Hierarchy:
                 smooth=("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}))
         lv = ml.levels
         Ps = [lv[i].P.tocsr() for i in range(len(lv) - 1)]
-        self.coarse_inv = np.linalg.pinv(lv[-1].A.toarray()) if len(lv) > 1 else \
-            np.linalg.pinv(A.toarray())
+        self.coarse_inv = coarse_inverse(lv[-1].A if len(lv) > 1 else A)
         self.levels = len(lv)
         self.lv = _pack_levels([diag_first(lv[i].A) for i in range(1, len(lv))], Ps[1:])
         self.key = key.copy()

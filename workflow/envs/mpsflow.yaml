@@ -10,6 +10,7 @@ dependencies:
   - numba>=0.59
   - llvmlite
   - pyamg>=5.0
+  - threadpoolctl>=3.1
   - xarray>=2024.1
   - netcdf4>=1.6
   - pandas>=2.0
