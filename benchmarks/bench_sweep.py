@@ -93,7 +93,7 @@ def main():
     from mpsflow.io import host_description
 
     out = {"configfile": str(cfg), "jobs": a.jobs, "host": host_description()}
-    print(f"host: {host_description()}", flush=True)
+    print(f"host: {out['host']}", flush=True)
     with tempfile.TemporaryDirectory(prefix="mpsflow-sweep-") as tmp:
         tmp = Path(tmp)
         cache = tmp / "numba-cache"

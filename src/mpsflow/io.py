@@ -36,23 +36,19 @@ def host_description() -> str:
     """The processor a run's timings were measured on, e.g. ``AMD EPYC (family 23, model 49),
     2 logical CPUs, Linux x86_64``: the ``wall_time_s`` of two runs compare only on one host
     (docs/reliability.md has the same code at 1.6x the cost per particle-step on two hosts)."""
-    model, family, number = platform.processor() or "unknown processor", None, None
+    first = {}  # the first processor's block of /proc/cpuinfo (Linux); the others repeat it
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
+                if not line.strip():
+                    break
                 key, _, val = line.partition(":")
-                key, val = key.strip(), val.strip()
-                if key == "model name":
-                    model = val
-                elif key == "cpu family":
-                    family = val
-                elif key == "model":
-                    number = val
-                elif not key and model != "unknown processor":
-                    break  # the first processor's block is enough
+                first[key.strip()] = val.strip()
     except OSError:
         pass
-    ident = f" (family {family}, model {number})" if family and number else ""
+    model = first.get("model name") or platform.processor() or "unknown processor"
+    ident = (f" (family {first['cpu family']}, model {first['model']})"
+             if "cpu family" in first and "model" in first else "")
     return (f"{model}{ident}, {os.cpu_count()} logical CPUs, "
             f"{platform.system()} {platform.machine()}")
 
