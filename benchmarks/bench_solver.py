@@ -8,6 +8,7 @@ Results go to benchmarks/out/solver.json and .csv.
     python benchmarks/bench_solver.py                 # all sizes, 1 thread
     python benchmarks/bench_solver.py --quick         # two small sizes, for a smoke check
     python benchmarks/bench_solver.py --paper-case    # only the finest paper case (0.2 mm, 12 mm box)
+    python benchmarks/bench_solver.py --paper-case --angle 2 --angle 15   # at other inclinations
     python benchmarks/bench_solver.py --paper-case --against ../old/src   # beside another checkout
 
 Each run imports mpsflow from this checkout's src/.  ``--against SRC`` runs every size twice at
@@ -45,7 +46,7 @@ def _result(proc, src):
     return json.loads(out.strip().splitlines()[-1]) | {"source": str(src)}
 
 
-def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
+def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3, angle=5.0):
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     import resource
     import time
@@ -57,7 +58,7 @@ def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
     from mpsflow.solver import PHASES, Simulation
 
     numba.set_num_threads(threads)
-    prm = RunParams(case=case, angle=5.0, spacing=spacing, periodic_length=columns * spacing,
+    prm = RunParams(case=case, angle=angle, spacing=spacing, periodic_length=columns * spacing,
                     t_end=1.0, output_interval=0.01)
     # throughput: the production (fused) step
     sim = Simulation(prm, Scheme.from_dict(scheme))
@@ -84,7 +85,7 @@ def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3):
         ph.step(dt, nsub)
     wall_ph = time.perf_counter() - t1
     return dict(
-        case=case, spacing=spacing, columns=columns, particles=int(n), steps=steps,
+        case=case, angle=angle, spacing=spacing, columns=columns, particles=int(n), steps=steps,
         repeats=repeats, wall_s_repeats=walls,
         threads=threads, dt=dt, viscous_substeps=sim.substeps_max, wall_s=wall,
         particle_steps_per_s=n * steps / wall, ns_per_particle_step=wall / (n * steps) * 1e9,
@@ -104,6 +105,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--paper-case", action="store_true")
+    ap.add_argument("--angle", type=float, action="append", metavar="DEG",
+                    help="inclination in degrees (default 5); repeat for several: the cost per "
+                         "step grows with the angle, with the PPE iterations")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--warmup", type=int, default=1000,
@@ -119,18 +123,23 @@ def main():
     ap.add_argument("--_one", help=argparse.SUPPRESS)
     a = ap.parse_args()
     scheme = dict(kv.split("=", 1) for kv in a.set)
+    angles = a.angle or [5.0]
+    for angle in angles:
+        if not 0.0 < angle < 90.0:
+            raise SystemExit(f"--angle {angle:g}: the inclination must lie in (0, 90) degrees")
     if a._one:
         case, spacing, columns = a._one.split(",")
         print(json.dumps(one(case, float(spacing), int(columns), a.steps, a.warmup, a.threads,
-                             scheme, a.repeats)))
+                             scheme, a.repeats, angles[0])))
         return
     spacing = 2e-4
     if a.paper_case:
-        runs = [("poiseuille", 60)]
+        runs = [("poiseuille", 60, g) for g in angles]
     elif a.quick:
-        runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64)]
+        runs = [(c, n, g) for c in ("poiseuille", "falling_film") for g in angles for n in (16, 64)]
     else:
-        runs = [(c, n) for c in ("poiseuille", "falling_film") for n in (16, 64, 256, 1024)]
+        runs = [(c, n, g) for c in ("poiseuille", "falling_film") for g in angles
+                for n in (16, 64, 256, 1024)]
     sources = [SRC] + ([Path(a.against).resolve()] if a.against else [])
     for src in sources:
         if not (src / "mpsflow" / "__init__.py").is_file():
@@ -140,18 +149,18 @@ def main():
         _result(_start([sys.executable, __file__, "--_one", "poiseuille,0.001,12", "--steps", "2",
                         "--warmup", "1"] + sets, src), src)
     rows, others = [], []
-    hdr = (f"{'case':13s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} {'ns/p-s':>7s} "
-           f"{'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
+    hdr = (f"{'case':13s} {'angle':>5s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} "
+           f"{'ns/p-s':>7s} {'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
     sys.path.insert(0, str(SRC))  # this checkout's package, as in the children
     from mpsflow.io import host_description
 
     host = host_description()  # the parent's: an --against checkout may predate it
     print(f"host: {host}")
     print(hdr)
-    for case, cols in runs:
+    for case, cols, angle in runs:
         cmd = [sys.executable, __file__, "--_one", f"{case},{spacing},{cols}", "--steps",
                str(a.steps), "--warmup", str(a.warmup), "--threads", str(a.threads),
-               "--repeats", str(a.repeats)] + sets
+               "--repeats", str(a.repeats), "--angle", str(angle)] + sets
         # --against: the two at the same time, one per core, then again with the cores
         # swapped (the cores of a shared host need not be equally fast)
         cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
@@ -167,14 +176,14 @@ def main():
             for r, label in zip(got, ("", "  (--against)")):
                 shares = " ".join(f"{k}={v:.2f}" for k, v in r["phase_share"].items())
                 where = "" if r["cpu"] is None else f"  [core {r['cpu']}]"
-                print(f"{case:13s} {r['particles']:9d} {r['steps']:5d} "
+                print(f"{case:13s} {angle:5g} {r['particles']:9d} {r['steps']:5d} "
                       f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
                       f"{r['ns_per_particle_step_median']:7.0f} {r['ppe_iterations_mean']:6.1f} "
                       f"{r['peak_rss_mb']:7.0f}  {shares}{label}{where}", flush=True)
             if a.against:
                 ratios.append(got[0]["ns_per_particle_step"] / got[1]["ns_per_particle_step"])
         if ratios:
-            print(f"{'':13s} cost per particle-step, this checkout / --against: "
+            print(f"{'':19s} cost per particle-step, this checkout / --against: "
                   + " ".join(f"{q:.3f}" for q in ratios)
                   + f" (geometric mean {math.prod(ratios) ** (1 / len(ratios)):.3f})",
                   flush=True)
@@ -188,15 +197,16 @@ def main():
     flat = [{k: v for k, v in r.items() if not isinstance(v, dict)} | {
         f"share_{k}": v for k, v in r["phase_share"].items()} for r in rows]
     pd.DataFrame(flat).to_csv(OUT / f"{name}.csv", index=False)
-    for case in sorted({r["case"] for r in rows}):
+    for case, angle in sorted({(r["case"], r["angle"]) for r in rows}):
         best = {}  # per size the faster of its runs (two with --against: the cores swapped)
         for r in rows:
-            if r["case"] == case and (r["columns"] not in best or r["ns_per_particle_step"]
+            if (r["case"], r["angle"]) == (case, angle) and (
+                    r["columns"] not in best or r["ns_per_particle_step"]
                                       < best[r["columns"]]["ns_per_particle_step"]):
                 best[r["columns"]] = r
         c = [best[k] for k in sorted(best)]
         if len(c) > 1:
-            print(f"{case}: cost per particle-step grows x"
+            print(f"{case} at {angle:g} deg: cost per particle-step grows x"
                   f"{c[-1]['ns_per_particle_step'] / c[0]['ns_per_particle_step']:.2f} from "
                   f"{c[0]['particles']} to {c[-1]['particles']} particles")
 
