@@ -106,8 +106,9 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
         iters += it
         if res > worst:
             worst = res
-    u[fidx] = uf
-    v[fidx] = vf
+    for r in range(fidx.shape[0]):  # element by element: a fancy-index assignment compiles
+        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 2 s of a cold compile
+        v[fidx[r]] = vf[r]
     return worst, iters
 
 
