@@ -460,3 +460,36 @@ def test_rs_setup_with_low_threshold_and_second_pass_converges_faster(monkeypatc
         assert res <= 1e-10
         its[name] = it
     assert its["ours"] < its["defaults"], its
+
+
+def test_coarse_inverse_runs_on_one_blas_thread_and_restores_the_setting(monkeypatch):
+    """linsolve.coarse_inverse limits BLAS to one thread while it runs (its bits then do not
+    depend on OMP_NUM_THREADS) and gives the previous limit back afterwards, call after call."""
+    from threadpoolctl import ThreadpoolController, threadpool_limits
+
+    from mpsflow import linsolve
+
+    def blas_threads():
+        return [i["num_threads"] for i in ThreadpoolController().info()
+                if i["user_api"] == "blas"]
+
+    if not blas_threads():
+        pytest.skip("numpy's BLAS is not one threadpoolctl can see")
+    seen = []
+    pinv = np.linalg.pinv
+
+    def spy(a):
+        seen.append(blas_threads())
+        return pinv(a)
+
+    monkeypatch.setattr(np.linalg, "pinv", spy)
+    rng = np.random.default_rng(3)
+    m = rng.standard_normal((12, 12))
+    a = sp.csr_matrix(m @ m.T + 12 * np.eye(12))
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        for _ in range(2):
+            inv = linsolve.coarse_inverse(a)
+            assert blas_threads() == before
+    assert len(seen) == 2 and all(s and set(s) == {1} for s in seen)
+    np.testing.assert_allclose(inv @ a.toarray(), np.eye(12), atol=1e-12)

@@ -240,10 +240,16 @@ def coarse_inverse(A):
     result then depend on it: a run with ``OMP_NUM_THREADS=2`` differed from one with 1 in the
     16th digit.  One thread here keeps every run's results independent of the thread settings
     (``tests/test_reliability.py``); at this size threads buy nothing."""
-    from threadpoolctl import threadpool_limits
+    global _BLAS_CONTROL
+    if _BLAS_CONTROL is None:  # finding the loaded BLAS libraries costs 1.6 ms: once per process
+        from threadpoolctl import ThreadpoolController
 
-    with threadpool_limits(limits=1, user_api="blas"):
+        _BLAS_CONTROL = ThreadpoolController()
+    with _BLAS_CONTROL.limit(limits=1, user_api="blas"):
         return np.linalg.pinv(A.toarray())
+
+
+_BLAS_CONTROL = None  # coarse_inverse's threadpoolctl controller
 
 
 def _concat(arrays, dtype):
