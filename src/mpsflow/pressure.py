@@ -81,22 +81,22 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     """The PPE matrix in ELL form: (cols, vals, counts), row ri (particle i) = the diagonal
     diag_extra + sum coef w_ij over non-dummy neighbours, then -coef w_ij per neighbour that is
     an unknown, in pair order; rows of the width of the longest, padding pointing at the row
-    itself with value 0; ``counts`` the entries of each row."""
+    itself with value 0; ``counts`` the entries of each row.
+
+    The rows are written in one pass into arrays as wide as a row could be (1 + its pairs).
+    That is the width of the longest row whenever a row with the most pairs has only unknowns
+    for neighbours (41 of 48 checks of the 0.2 and 1 mm runs at 15 deg); otherwise the arrays
+    are copied narrower.  A pass that counted the entries first cost 15 of the 53 ns per
+    particle of the assembly (the paper case)."""
     owner = row_owner(row, nrow)
-    counts = np.empty(nrow, dtype=np.int64)
-    for ri in prange(nrow):
+    wmax = 1
+    for ri in range(nrow):
         i = owner[ri]
-        c = 1
-        for k in range(pstart[i], pend[i]):
-            if row[np.uint64(pj[k])] >= 0:
-                c += 1
-        counts[ri] = c
-    width = 1
-    for r in range(nrow):
-        if counts[r] > width:
-            width = counts[r]
-    cols = np.empty((nrow, width), dtype=np.int32)
-    vals = np.empty((nrow, width), dtype=np.float64)
+        if 1 + pend[i] - pstart[i] > wmax:
+            wmax = 1 + pend[i] - pstart[i]
+    cols = np.empty((nrow, wmax), dtype=np.int32)
+    vals = np.empty((nrow, wmax), dtype=np.float64)
+    counts = np.empty(nrow, dtype=np.int64)
     for ri in prange(nrow):
         i = owner[ri]
         q = 1
@@ -113,10 +113,23 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
                 q += 1
         cols[ri, 0] = ri
         vals[ri, 0] = diag
-        for q in range(counts[ri], width):
-            cols[ri, q] = ri
-            vals[ri, q] = 0.0
-    return cols, vals, counts
+        counts[ri] = q
+        for t in range(q, wmax):
+            cols[ri, t] = ri
+            vals[ri, t] = 0.0
+    width = 1
+    for ri in range(nrow):
+        if counts[ri] > width:
+            width = counts[ri]
+    if width == wmax:
+        return cols, vals, counts
+    narrow_cols = np.empty((nrow, width), dtype=np.int32)
+    narrow_vals = np.empty((nrow, width), dtype=np.float64)
+    for ri in range(nrow):
+        for t in range(width):
+            narrow_cols[ri, t] = cols[ri, t]
+            narrow_vals[ri, t] = vals[ri, t]
+    return narrow_cols, narrow_vals, counts
 
 
 @kernel()
