@@ -152,23 +152,31 @@ def _reference_jacobi_cg(A, b, x, rtol, maxiter):
     return it, rnorm / bnorm, x
 
 
-@pytest.mark.parametrize("case", ["poiseuille", "falling_film"])
-def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case):
+@pytest.mark.parametrize("case, dirichlet", [("poiseuille", "top"), ("falling_film", "top"),
+                                             ("poiseuille", "every_other")])
+def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case, dirichlet):
     """``assemble_ppe_ell`` is the PPE matrix written out from the pairs (diagonal: the extra
     term + coef w over non-dummy neighbours; off-diagonal -coef w per unknown neighbour), each
     row in pair order after its diagonal, to the last bit; ``assemble_ppe`` is its CSR form
     (``ell_to_csr``, the inverse of ``csr_to_ell``).  Jacobi-CG on it is the CSR iteration to
     the last bit (the ELL rows sum in CSR order, then the padding's zeros), and the AMG path
-    solves it too."""
+    solves it too.  The Dirichlet particles (flagged free surface) are the top layers, or
+    every other fluid particle: then no row keeps all its pairs, and the rows, written 1 +
+    most pairs wide, are copied narrower."""
     sim = Simulation(RunParams(case=case, spacing=5e-4, perturbation=0.15, seed=5), Scheme())
     ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
                                                        sim.nbr, sim.re, sim.Lx)
-    sim.surface[:] = sim.y > sim.y[sim.kind == FLUID].max() - 1.2e-3
+    if dirichlet == "top":
+        sim.surface[:] = sim.y > sim.y[sim.kind == FLUID].max() - 1.2e-3
+    else:
+        sim.surface[:] = (sim.kind == FLUID) & (np.arange(sim.x.size) % 2 == 0)
     row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
     coef, extra = 2.5, 0.1
     cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, coef,
                                                    extra)
     assert counts.min() < cols.shape[1] == counts.max()  # some rows padded
+    widest = 1 + (pe - ps[:-1])[row >= 0].max()  # the width the rows are first written at
+    assert (cols.shape[1] < widest) == (dirichlet == "every_other")
     for i in np.flatnonzero(row >= 0):
         ri, diag, rc, rv = row[i], extra, [row[i]], []
         for k in range(ps[i], pe[i]):
