@@ -95,3 +95,112 @@ def test_madd_pair_refuses_a_signed_index():
 
     with pytest.raises(TypingError):
         signed(np.zeros(2))
+
+
+def _package_imports(source):
+    """The package modules a module imports at its top level (``from .x import``, ``from .
+    import x``, also inside a top-level if / try): the globals its compiled code can see; an
+    import inside a Python function is not one of them."""
+    import ast
+
+    found, todo = set(), list(ast.parse(source).body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.If, ast.Try)):
+            todo += node.body + node.orelse + getattr(node, "finalbody", []) + [
+                s for h in getattr(node, "handlers", []) for s in h.body]
+        elif isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module:
+                found.add(node.module.split(".")[0])
+            else:
+                found.update(a.name for a in node.names)
+    return found
+
+
+def test_numeric_modules_are_the_kernel_modules_and_what_they_import():
+    """jit.NUMERIC_MODULES (the sources of jit.FINGERPRINT) is every module that defines a
+    kernel, plus every package module those import at their top level: the code and constants
+    compiled kernels can reach."""
+    from pathlib import Path
+
+    import mpsflow
+
+    root = Path(mpsflow.__file__).parent
+    sources = {p.stem: p.read_text() for p in root.glob("*.py")}
+    with_kernels = {m for m, text in sources.items()
+                    if "@kernel(" in text or "cached_kernel(" in text or m == "jit"}
+    assert {"pressure", "stepper", "operators", "linsolve"} <= with_kernels
+    reach = set(with_kernels)
+    for m in with_kernels:
+        reach |= _package_imports(sources[m]) - {"__init__"}
+    assert set(jit.NUMERIC_MODULES) == reach
+    assert jit.FINGERPRINT == jit.numerics_fingerprint(root)
+
+
+def test_fingerprint_follows_the_numeric_modules_only(tmp_path):
+    """numerics_fingerprint changes with any byte of a numeric module, not with another file."""
+    for name in ("a", "b", "other"):
+        (tmp_path / f"{name}.py").write_text(f"X = '{name}'\n")
+    base = jit.numerics_fingerprint(tmp_path, ("a", "b"))
+    (tmp_path / "other.py").write_text("X = 'changed'\n")
+    assert jit.numerics_fingerprint(tmp_path, ("a", "b")) == base
+    (tmp_path / "b.py").write_text("X = 'b' \n")
+    assert jit.numerics_fingerprint(tmp_path, ("a", "b")) != base
+
+
+def test_every_kernel_cache_entry_carries_the_fingerprint():
+    """The stamp each kernel's cache index is checked against holds jit.FINGERPRINT (a numba
+    whose cache internals moved would fail here, not silently run stale code)."""
+    kernels = jit.package_kernels()
+    assert len(kernels) > 50
+    for k in kernels:
+        stamp = k._cache._cache_file._source_stamp
+        assert isinstance(stamp, tuple) and stamp[-1] == jit.FINGERPRINT, k.py_func.__qualname__
+
+
+_PAIRS = """
+import numpy as np
+from mpsflow.operators import active_pairs
+l0, n = 1e-3, 8
+gx, gy = np.meshgrid((np.arange(n) + 0.5) * l0, np.arange(n) * l0)
+x, y = gx.ravel().copy(), gy.ravel().copy()
+kind = np.zeros(x.size, dtype=np.int8)
+m = x.size  # every other particle a candidate neighbour (no neighbours.py code involved)
+nbr = np.array([j for i in range(m) for j in range(m) if j != i], dtype=np.int32)
+start = np.arange(m + 1, dtype=np.int64) * (m - 1)
+ps, pe = active_pairs(x, y, kind, start, nbr, 2.1 * l0, n * l0)[:2]
+print(int((pe - ps[:-1]).sum()))
+"""
+
+
+def test_an_edit_of_a_callee_module_recompiles_its_cached_callers(tmp_path):
+    """operators.active_pairs (cached) calls neighbours.periodic_dx.  A copy of the package
+    computes the pairs of a periodic lattice, filling a cache; then periodic_dx is edited to
+    wrap nothing, and the next process must run the edited code (fewer pairs), not the cached
+    caller's old copy of it, which numba's own per-file check would have loaded."""
+    import shutil
+
+    import mpsflow
+
+    src = tmp_path / "src"
+    shutil.copytree(os.path.dirname(mpsflow.__file__), src / "mpsflow",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nb[ic]"))
+    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               NUMBA_NUM_THREADS="1")
+
+    def pairs():
+        res = subprocess.run([sys.executable, "-c", _PAIRS], env=env, capture_output=True,
+                             text=True, timeout=600, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        return int(res.stdout.split()[-1])
+
+    wrapped = pairs()
+    assert pairs() == wrapped  # loaded from the cache: the same
+    f = src / "mpsflow" / "neighbours.py"
+    text = f.read_text()
+    edited = text.replace("        return dx - Lx\n", "        return dx\n").replace(
+        "        return dx + Lx\n", "        return dx\n")
+    assert edited != text
+    f.write_text(edited)
+    unwrapped = pairs()
+    assert unwrapped < wrapped

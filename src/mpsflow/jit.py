@@ -14,10 +14,21 @@ parallel mode every kernel takes the suffix ``_parallel``: the two modes keep se
 entries in one cache directory (a caller's entry holds the code of its callees, so the
 callers are renamed too).
 
+numba checks a cached kernel against its own source file only, while a compiled caller holds
+the code of its callees from other modules too: after an edit of ``neighbours.py``, say, the
+cached ``operators.active_pairs`` would go on running the old ``periodic_dx``.  So every
+kernel's cache entry here is stamped with ``FINGERPRINT`` as well, a hash of all the modules
+compiled code can reach (``NUMERIC_MODULES``), and an edit of any of them recompiles every
+kernel once (about 40 s for a 0.2 mm run) instead of leaving stale code in the cache.  Edits of
+the other modules (analysis, plots, CLI) keep the cache.
+
 ``madd_pair`` is an intrinsic for the kernels' hot loops: a two-lane multiply and add on an
 interleaved (u, v) pair, the scalar operations to the last bit.
 """
 from __future__ import annotations
+
+import hashlib
+from pathlib import Path
 
 import numba
 from llvmlite import ir
@@ -26,6 +37,37 @@ from numba.extending import intrinsic
 
 #: Whether ``prange`` loops are compiled parallel in this process (see the module docstring).
 PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
+
+#: The modules whose code or global constants compiled kernels can reach: those that define
+#: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the set from the
+#: sources and checks it against this one).
+NUMERIC_MODULES = ("boundaries", "cases", "compile_lock", "jit", "kernels", "linsolve",
+                   "neighbours", "operators", "pressure", "scheme", "solver", "stepper")
+
+
+def numerics_fingerprint(root: str | Path | None = None,
+                         modules: tuple[str, ...] = NUMERIC_MODULES) -> str:
+    """sha256 of the sources of ``modules`` (files ``root/<name>.py``, by default this
+    package's), in the order given."""
+    root = Path(__file__).resolve().parent if root is None else Path(root)
+    h = hashlib.sha256()
+    for name in modules:
+        h.update(name.encode() + b"\0" + (root / f"{name}.py").read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+#: This installation's ``numerics_fingerprint``, part of every kernel's cache stamp.
+FINGERPRINT = numerics_fingerprint()
+
+
+def _stamp(dispatcher):
+    """Make the dispatcher's on-disk cache stale whenever ``FINGERPRINT`` changes: numba keeps
+    its source stamp (the kernel's own file) in the index and treats an index with another
+    stamp as empty, so the kernel is compiled anew and its entry overwritten."""
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if cache_file is not None and hasattr(cache_file, "_source_stamp"):
+        cache_file._source_stamp = (cache_file._source_stamp, FINGERPRINT)
+    return dispatcher
 
 
 def kernel(*, parallel: bool = False, name: str | None = None, **flags):
@@ -39,7 +81,7 @@ def kernel(*, parallel: bool = False, name: str | None = None, **flags):
             py_func.__name__ = py_func.__qualname__ = name
         if PARALLEL:
             py_func.__qualname__ += "_parallel"
-        return njit(cache=True, parallel=parallel and PARALLEL, **flags)(py_func)
+        return _stamp(njit(cache=True, parallel=parallel and PARALLEL, **flags)(py_func))
 
     return decorate
 
