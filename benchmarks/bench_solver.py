@@ -200,9 +200,10 @@ def main():
     for case, angle in sorted({(r["case"], r["angle"]) for r in rows}):
         best = {}  # per size the faster of its runs (two with --against: the cores swapped)
         for r in rows:
-            if (r["case"], r["angle"]) == (case, angle) and (
-                    r["columns"] not in best or r["ns_per_particle_step"]
-                                      < best[r["columns"]]["ns_per_particle_step"]):
+            if (r["case"], r["angle"]) != (case, angle):
+                continue
+            if (r["columns"] not in best
+                    or r["ns_per_particle_step"] < best[r["columns"]]["ns_per_particle_step"]):
                 best[r["columns"]] = r
         c = [best[k] for k in sorted(best)]
         if len(c) > 1:

@@ -39,8 +39,8 @@ from numba.extending import intrinsic
 PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
 
 #: The modules whose code or global constants compiled kernels can reach: those that define
-#: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the set from the
-#: sources and checks it against this one).
+#: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the
+#: set from the sources and checks it against this one).
 NUMERIC_MODULES = ("boundaries", "cases", "compile_lock", "jit", "kernels", "linsolve",
                    "neighbours", "operators", "pressure", "scheme", "solver", "stepper")
 

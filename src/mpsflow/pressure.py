@@ -123,12 +123,8 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
             width = counts[ri]
     if width == wmax:
         return cols, vals, counts
-    narrow_cols = np.empty((nrow, width), dtype=np.int32)
-    narrow_vals = np.empty((nrow, width), dtype=np.float64)
-    for ri in range(nrow):
-        for t in range(width):
-            narrow_cols[ri, t] = cols[ri, t]
-            narrow_vals[ri, t] = vals[ri, t]
+    first = np.arange(nrow) * wmax  # the rows as they stand, repacked at their own width
+    narrow_cols, narrow_vals = _pack_ell(cols.reshape(-1), vals.reshape(-1), first, counts)
     return narrow_cols, narrow_vals, counts
 
 

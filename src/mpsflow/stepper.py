@@ -107,7 +107,7 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
         if res > worst:
             worst = res
     for r in range(fidx.shape[0]):  # element by element: a fancy-index assignment compiles
-        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 2 s of a cold compile
+        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 3 s of a cold compile
         v[fidx[r]] = vf[r]
     return worst, iters
 
