@@ -31,7 +31,7 @@ from mpsflow.solver import Simulation, SimulationError
 ROOT = Path(__file__).resolve().parents[1]
 STEP = re.compile(r"step \d+ \(t = [0-9.e+-]+ s\)")
 # attributes that legitimately differ between two runs of the same config
-VOLATILE_ATTRS = {"date_created", "wall_time_s", "particle_steps_per_s", "phase_seconds",
+VOLATILE_ATTRS = {"date_created", "wall_time_s", "first_step_s", "particle_steps_per_s", "phase_seconds",
                   "git_commit"}
 
 

@@ -231,3 +231,30 @@ def test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle(so
     assert res.returncode == 0, res.stderr[-2000:]
     assert re.search(r"SimulationError: step 1 \(t = 0\.0001 s\), particle \d+ .*not finite",
                      res.stdout), res.stdout + res.stderr[-2000:]
+
+
+def test_throughput_and_phase_times_leave_out_the_first_step(monkeypatch):
+    """The first step compiles or loads the kernels (on a cold cache a second process waits for
+    it): ``first_step_s`` reports it, and ``particle_steps_per_s`` and the phase times count only
+    the steps after it.  Here the first step is made 0.4 s slower than the rest."""
+    import time
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=1e-3, t_end=0.004, output_interval=0.001)
+    sim = Simulation(prm, Scheme())
+    step, calls = Simulation._step, []
+
+    def slow_first(self, dt, nsub):
+        calls.append(1)
+        if len(calls) == 1:
+            time.sleep(0.4)
+        return step(self, dt, nsub)
+
+    monkeypatch.setattr(Simulation, "_step", slow_first)
+    sim.run()
+    st = sim.stats()
+    assert st["steps"] == 40 and len(calls) == 40
+    assert st["first_step_s"] >= 0.4
+    assert st["wall_time_s"] >= st["first_step_s"]
+    later = st["wall_time_s"] - st["first_step_s"]
+    assert st["particle_steps_per_s"] == pytest.approx(sim.x.size * 39 / later, rel=1e-9)
+    assert sum(sim.timers.values()) <= later

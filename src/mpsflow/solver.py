@@ -422,8 +422,15 @@ class Simulation:
             rec = ProfileRecorder(self)
             rec.record(self, ppe_mean=0.0, dt=0.0)
             wall0 = _time.perf_counter()
+            self._first_step_end = None  # (wall clock, step count) after this run's first step
             self._advance(rec, t_end, interval, n_out, max_steps, wall0, first_step)
-        self.wall_time = _time.perf_counter() - wall0
+        end = _time.perf_counter()
+        self.wall_time = end - wall0
+        # the first step compiles or loads the step's kernels (and, on a cold cache, another
+        # process may wait for it): the sustained rate and the phase times leave it out
+        w1, n1 = self._first_step_end or (end, self.step_count)
+        self.first_step_time = w1 - wall0
+        self.timed_steps, self.timed_wall = self.step_count - n1, end - w1
         return rec
 
     def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, first_step):
@@ -454,7 +461,10 @@ class Simulation:
                     self.dt_used.append(dt)
                     continue
                 left -= 1
-                first_step.close()
+                if self._first_step_end is None:
+                    first_step.close()
+                    self._first_step_end = (_time.perf_counter(), self.step_count)
+                    self.timers = dict.fromkeys(self.timers, 0.0)  # phases: the later steps
                 if max_steps is not None and self.step_count >= max_steps:
                     break
             self.time = t_target if max_steps is None else self.time
@@ -485,9 +495,11 @@ class Simulation:
             neighbour_resorts=self.resorts,
             steps_rejected=self.steps_rejected,
             wall_time_s=float(getattr(self, "wall_time", 0.0)),
+            first_step_s=float(getattr(self, "first_step_time", 0.0)),
             n0=self.lc.n0, lambda_m2=self.lc.lam, re_m=self.re,
         )
         n_part = self.x.size
-        if out["wall_time_s"] > 0:
-            out["particle_steps_per_s"] = n_part * self.step_count / out["wall_time_s"]
+        steps, wall = getattr(self, "timed_steps", 0), getattr(self, "timed_wall", 0.0)
+        if steps > 0 and wall > 0:  # sustained: the steps after the first (see run())
+            out["particle_steps_per_s"] = n_part * steps / wall
         return out
