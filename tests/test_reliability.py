@@ -31,8 +31,8 @@ from mpsflow.solver import Simulation, SimulationError
 ROOT = Path(__file__).resolve().parents[1]
 STEP = re.compile(r"step \d+ \(t = [0-9.e+-]+ s\)")
 # attributes that legitimately differ between two runs of the same config
-VOLATILE_ATTRS = {"date_created", "wall_time_s", "first_step_s", "particle_steps_per_s", "phase_seconds",
-                  "git_commit"}
+VOLATILE_ATTRS = {"date_created", "wall_time_s", "first_step_s", "particle_steps_per_s",
+                  "phase_seconds", "git_commit"}
 
 
 def _entry_point():

@@ -430,7 +430,7 @@ class Simulation:
         # process may wait for it): the sustained rate and the phase times leave it out
         w1, n1 = self._first_step_end or (end, self.step_count)
         self.first_step_time = w1 - wall0
-        self.timed_steps, self.timed_wall = self.step_count - n1, end - w1
+        self.timed_steps = self.step_count - n1
         return rec
 
     def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, first_step):
@@ -499,7 +499,8 @@ class Simulation:
             n0=self.lc.n0, lambda_m2=self.lc.lam, re_m=self.re,
         )
         n_part = self.x.size
-        steps, wall = getattr(self, "timed_steps", 0), getattr(self, "timed_wall", 0.0)
+        steps = getattr(self, "timed_steps", 0)
+        wall = out["wall_time_s"] - out["first_step_s"]
         if steps > 0 and wall > 0:  # sustained: the steps after the first (see run())
             out["particle_steps_per_s"] = n_part * steps / wall
         return out
