@@ -261,7 +261,7 @@ def test_analyse_prints_and_writes_what_the_pipeline_computes(short_run, tmp_pat
     import numpy as np
     import xarray as xr
 
-    from mpsflow.study import analyse_run
+    from mpsflow.analysis import analyse_run
 
     out = tmp_path / "analysis.nc"
     assert main(["analyse", str(short_run), "--t-compare", "0.2", "--mean-window", "0.1",

@@ -78,3 +78,18 @@ def test_fit_order_recovers_slope():
     assert C == pytest.approx(3.0)
     assert np.isnan(fit_order([0.001], [1.0])[0])
     assert np.isnan(fit_order([0.001, 0.002], [np.nan, 1.0])[0])
+
+
+def test_three_error_measures_of_a_uniformly_scaled_profile():
+    """A profile uniformly 5 % fast: rel L2 reads 5 %, NRMSE 5 % x RMS/max, MSE/max^2 its square."""
+    from mpsflow.metrics import mse_max2_pct, nrmse_pct, rel_l2_pct
+
+    y = np.linspace(0.0, 1.0, 13)[1:-1]
+    exact = 4 * y * (1 - y)
+    sim = 1.05 * exact
+    ratio = np.sqrt(np.mean(exact ** 2)) / exact.max()
+    assert rel_l2_pct(sim, exact) == pytest.approx(5.0, rel=1e-12)
+    assert nrmse_pct(sim, exact) == pytest.approx(5.0 * ratio, rel=1e-12)
+    assert mse_max2_pct(sim, exact) == pytest.approx((5.0 * ratio) ** 2 / 100, rel=1e-12)
+    assert np.isnan(rel_l2_pct(sim, np.zeros_like(exact)))
+    assert np.isnan(mse_max2_pct([np.nan], [1.0]))

@@ -142,7 +142,7 @@ def _cmd_simulate(args):
 
 
 def _cmd_analyse(args):
-    """One run file against the series solution (``study.analyse_run``): prints the error and
+    """One run file against the series solution (``analysis.analyse_run``): prints the error and
     the fitted delta-nu of the snapshot and of the window mean; ``--out`` keeps the analysis."""
     run_path = Path(args.run)
     if run_path.suffix != ".nc" or not run_path.is_file():
@@ -162,7 +162,7 @@ def _cmd_analyse(args):
                           f"(multiples of nu)")
     import xarray as xr
 
-    from .study import analyse_run
+    from .analysis import analyse_run
 
     try:
         run = xr.load_dataset(run_path)

@@ -8,8 +8,15 @@ Definitions (also in ``docs/pipeline.md``):
     100 * sqrt(mean_i (v_sim_i - v_exact_i)^2) / max_i v_exact_i over the fluid layers i: the
     root-mean-square error normalised by the analytic maximum, in percent.  The paper calls its
     measure a "mean squared error" in percent without stating the normalisation; this is ours.
+``rel_l2_pct``
+    100 * sqrt(mean_i (v_sim_i - v_exact_i)^2) / sqrt(mean_i v_exact_i^2): the relative L2
+    error in percent.  A profile that is uniformly a% too slow or fast reads a% (``nrmse_pct``
+    reads less: a% times RMS(v_exact) / max(v_exact), 0.73 a% for a parabola).
 ``mse``
     mean_i (v_sim_i - v_exact_i)^2 in m2/s2 (unnormalised).
+``mse_max2_pct``
+    100 * mean_i (v_sim_i - v_exact_i)^2 / max_i v_exact_i^2: the mean squared error
+    normalised by the squared analytic maximum, in percent (``nrmse_pct`` squared, over 100).
 ``fit_delta_nu``
     The viscosity nu_fit = nu + delta_nu for which the series solution (same y, t, F, L)
     fits the simulated profile best in least squares (paper §4.1), found by a bounded scalar
@@ -61,6 +68,48 @@ def nrmse_pct(v_sim, v_exact) -> float:
     if not vmax > 0:
         return float("nan")
     return float(100.0 * np.sqrt(np.mean((a - b) ** 2)) / vmax)
+
+
+def rel_l2_pct(v_sim, v_exact) -> float:
+    """Relative L2 error in percent: ``100 * RMS(v_sim - v_exact) / RMS(v_exact)``.
+
+    Points where either profile is NaN are ignored; NaN when none is finite or the analytic
+    profile is zero everywhere.
+    """
+    a, b = _pair(v_sim, v_exact)
+    if a.size == 0:
+        return float("nan")
+    ref = float(np.sqrt(np.mean(b ** 2)))
+    if not ref > 0:
+        return float("nan")
+    return float(100.0 * np.sqrt(np.mean((a - b) ** 2)) / ref)
+
+
+def mse_max2_pct(v_sim, v_exact) -> float:
+    """Mean squared error over the squared analytic maximum, in percent:
+    ``100 * mean((v_sim - v_exact)^2) / max(v_exact)^2``; NaN as :func:`nrmse_pct`."""
+    a, b = _pair(v_sim, v_exact)
+    if a.size == 0:
+        return float("nan")
+    vmax = float(np.max(b))
+    if not vmax > 0:
+        return float("nan")
+    return float(100.0 * np.mean((a - b) ** 2) / vmax ** 2)
+
+
+#: The error measures of a profile comparison, by the name they carry in the summary:
+#: (function, units, long name).  ``error_pct`` (the normalised RMS error) is the headline.
+ERROR_MEASURES = {
+    "error_pct": (nrmse_pct, "%",
+                  "normalised RMS velocity error: 100 RMS(v_sim - v_exact) / max(v_exact)"),
+    "rel_l2_pct": (rel_l2_pct, "%",
+                   "relative L2 velocity error: 100 RMS(v_sim - v_exact) / RMS(v_exact)"),
+    "mse_max2_pct": (mse_max2_pct, "%",
+                     "mean squared velocity error over the squared maximum: "
+                     "100 mean((v_sim - v_exact)^2) / max(v_exact)^2"),
+    "mse": (mse, "m2 s-2", "mean squared velocity error over the fluid layers: "
+            "mean((v_sim - v_exact)^2)"),
+}
 
 
 @dataclass(frozen=True)

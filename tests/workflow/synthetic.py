@@ -62,3 +62,23 @@ def synthetic_run(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output
         ppe_iterations_mean=10.0, ppe_iterations_max=12, synthetic=1,
     )
     return ds
+
+
+#: simulated time of the runs of :func:`synthetic_grid`, per case
+GRID_T_END = {"poiseuille": 0.6, "falling_film": 0.4}
+
+
+def synthetic_grid(directory, t_spinup=None):
+    """Synthetic runs of both cases at 2 and 5 deg, 0.5 and 1 mm, damped by 0.2 spacing / 1 mm,
+    written to ``directory`` and read back (as the pipeline does): {(case, angle, spacing): run}."""
+    from pathlib import Path
+
+    out = {}
+    for case in ("poiseuille", "falling_film"):
+        for angle in (2.0, 5.0):
+            for spacing in (0.0005, 0.001):
+                ds = synthetic_run(case, angle, spacing, GRID_T_END[case], 0.02,
+                                   damping=0.2 * spacing / 0.001)
+                path = io.write_netcdf_atomic(ds, Path(directory) / f"{case}_{angle:g}_{spacing:g}.nc")
+                out[(case, angle, spacing)] = xr.load_dataset(path)
+    return out

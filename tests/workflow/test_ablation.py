@@ -9,7 +9,9 @@ import yaml
 from conftest import QUICK, snakemake, solver_cli_available
 from synthetic import synthetic_run
 
-from mpsflow.study import analyse_run, collect, ensemble_stats, ensemble_table, sign_verdict
+from mpsflow.analysis import analyse_run
+from mpsflow.ensemble import ensemble_stats, ensemble_table, sign_verdict
+from mpsflow.summary import collect
 
 TIMING = {"t_end": 0.2, "t_compare": 0.2, "mean_window": 0.1, "output_interval": 0.02}
 # kept small (< 1 min): the ablation and dt study on the channel, the ensemble on the film

@@ -1,4 +1,4 @@
-# Per-run comparison with the series solution (mpsflow.study.analyse_run).
+# Per-run comparison with the series solution (mpsflow.analysis.analyse_run).
 
 
 rule analyse:

@@ -64,7 +64,7 @@ properties:
     minimum: 1
     default: 1
   analysis:
-    description: options of mpsflow.study.analyse_run
+    description: options of mpsflow.analysis.analyse_run
     type: object
     additionalProperties: false
     default: {}

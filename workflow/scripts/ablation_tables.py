@@ -1,4 +1,4 @@
-"""Snakemake script: results/ablation{,_dt}.nc -> results/tables/{prefix}_*.csv (mpsflow.study)."""
+"""Snakemake script: results/ablation{,_dt}.nc -> results/tables/{prefix}_*.csv (mpsflow.tables)."""
 import sys
 from pathlib import Path
 
@@ -7,7 +7,7 @@ import xarray as xr
 sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
-from mpsflow.study import ablation_tables  # noqa: E402
+from mpsflow.tables import ablation_tables  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 p = snakemake.params  # noqa: F821

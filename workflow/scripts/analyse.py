@@ -1,4 +1,4 @@
-"""Snakemake script: one run file -> its analysis file (numerics in mpsflow.study)."""
+"""Snakemake script: one run file -> its analysis file (numerics in mpsflow.analysis)."""
 import sys
 from pathlib import Path
 
@@ -8,7 +8,7 @@ sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
 from mpsflow import io  # noqa: E402
-from mpsflow.study import analyse_run  # noqa: E402
+from mpsflow.analysis import analyse_run  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 run = xr.load_dataset(snakemake.input[0])  # noqa: F821

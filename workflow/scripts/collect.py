@@ -1,4 +1,4 @@
-"""Snakemake script: every analysis file -> results/summary.nc (numerics in mpsflow.study)."""
+"""Snakemake script: every analysis file -> results/summary.nc (numerics in mpsflow.summary)."""
 import json
 import sys
 from pathlib import Path
@@ -8,7 +8,7 @@ sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
 from mpsflow import io  # noqa: E402
-from mpsflow.study import collect  # noqa: E402
+from mpsflow.summary import collect  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 analyses = io.load_datasets(snakemake.input)  # noqa: F821

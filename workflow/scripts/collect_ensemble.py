@@ -1,5 +1,5 @@
-"""Snakemake script: ensemble analyses -> results/ensemble.nc (mpsflow.study.collect +
-mpsflow.study.ensemble_stats: members, mean / std / min / max, the delta_nu sign verdict)."""
+"""Snakemake script: ensemble analyses -> results/ensemble.nc (mpsflow.summary.collect +
+mpsflow.ensemble.ensemble_stats: members, mean / std / min / max, the delta_nu sign verdict)."""
 import json
 import sys
 from pathlib import Path
@@ -9,7 +9,8 @@ sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
 from mpsflow import io  # noqa: E402
-from mpsflow.study import collect, ensemble_stats  # noqa: E402
+from mpsflow.ensemble import ensemble_stats  # noqa: E402
+from mpsflow.summary import collect  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 analyses = io.load_datasets(snakemake.input)  # noqa: F821

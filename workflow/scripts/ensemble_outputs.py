@@ -9,7 +9,7 @@ sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
 from mpsflow.plots import plot_ensemble  # noqa: E402
-from mpsflow.study import write_ensemble_table  # noqa: E402
+from mpsflow.ensemble import write_ensemble_table  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 ens = xr.load_dataset(snakemake.input[0])  # noqa: F821

@@ -1,4 +1,4 @@
-"""Snakemake script: results/summary.nc -> results/tables/*.csv (mpsflow.study.tables)."""
+"""Snakemake script: results/summary.nc -> results/tables/*.csv (mpsflow.tables.tables)."""
 import sys
 from pathlib import Path
 
@@ -7,7 +7,7 @@ import xarray as xr
 sys.path.insert(0, str(Path(snakemake.scriptdir)))  # noqa: F821
 from _log import redirect  # noqa: E402
 
-from mpsflow.study import tables  # noqa: E402
+from mpsflow.tables import tables  # noqa: E402
 
 redirect(snakemake)  # noqa: F821
 summary = xr.load_dataset(snakemake.input[0])  # noqa: F821

@@ -1,0 +1,58 @@
+"""mpsflow.tables: the CSV tables of a summary."""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).parent / "workflow"))
+from synthetic import GRID_T_END as T_END  # noqa: E402
+from synthetic import synthetic_grid, synthetic_run  # noqa: E402
+
+from mpsflow import io  # noqa: E402
+from mpsflow.analysis import analyse_run  # noqa: E402
+from mpsflow.summary import collect  # noqa: E402
+from mpsflow.tables import tables  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return synthetic_grid(tmp_path_factory.mktemp("runs"))
+
+
+@pytest.fixture(scope="module")
+def analyses(runs):
+    return {k: analyse_run(r, T_END[k[0]], T_END[k[0]] / 2) for k, r in runs.items()}
+
+
+def test_tables(analyses, tmp_path):
+    summary = collect(list(analyses.values()))
+    paths = tables(summary, tmp_path / "tables")
+    names = sorted(p.name for p in paths)
+    from mpsflow.tables import TABLE_FILES
+
+    assert names == sorted(f"{n}.csv" for n in TABLE_FILES)
+    err = pd.read_csv(tmp_path / "tables" / "error_pct.csv")
+    assert list(err.columns) == ["case", "comparison", "angle", "spacing=0.0005 m", "spacing=0.001 m"]
+    assert len(err) == 2 * 2 * 2
+    row = err[(err.case == "falling_film") & (err.comparison == "mean") & (err.angle == 5)]
+    expect = summary["error_pct"].sel(case="falling_film", comparison="mean", angle=5.0,
+                                      spacing=0.001).item()
+    assert row["spacing=0.001 m"].item() == pytest.approx(expect, rel=1e-3)
+    dn = pd.read_csv(tmp_path / "tables" / "delta_nu.csv")
+    assert np.isfinite(dn.iloc[:, 3:].to_numpy()).all()
+
+
+def test_error_measures_side_by_side(analyses, tmp_path):
+    summary = collect(list(analyses.values()))
+    tables(summary, tmp_path)
+    df = pd.read_csv(tmp_path / "error_measures.csv")
+    assert list(df.columns) == ["case", "comparison", "angle", "spacing", "error_pct",
+                                "rel_l2_pct", "mse_max2_pct", "mse"]
+    row = df[(df.case == "poiseuille") & (df.comparison == "snapshot") & (df.angle == 2)
+             & (df.spacing == 0.001)]
+    one = summary.sel(case="poiseuille", comparison="snapshot", angle=2.0, spacing=0.001)
+    for m in ("error_pct", "rel_l2_pct", "mse_max2_pct", "mse"):
+        assert row[m].item() == pytest.approx(float(one[m]), rel=1e-4)
