@@ -12,9 +12,11 @@ physics:
   periodic_length: 0.012   # periodic box length in x (m)
   normal_gravity_scale: 1.0
 
-timing:                    # seconds; t_compare must be an output time, mean_window ends there
-  poiseuille:   {t_end: 5.0, t_compare: 5.0, mean_window: 2.5,  output_interval: 0.01}
-  falling_film: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01}
+# seconds; t_compare and t_spinup must be output times, mean_window ends at t_compare.  t_spinup
+# is where the centreline (channel) / surface (film) is at about half its steady speed at L = 12 mm
+timing:
+  poiseuille:   {t_end: 5.0, t_compare: 5.0, mean_window: 2.5,  output_interval: 0.01, t_spinup: 0.01}
+  falling_film: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01, t_spinup: 0.04}
 
 # mpsflow.scheme.Scheme options passed to every run as --set key=value (empty = package defaults),
 # for example {gradient: paper}
@@ -27,7 +29,7 @@ analysis:
   delta_nu_bounds: [0.02, 50.0]   # delta-nu fit search interval, multiples of nu
   y_position: mean         # compare at each layer's measured mean height (or: nominal)
 
-# Scheme ablation (issue 6): `snakemake -j2 ablation` -> results/ablation.nc, ablation_dt.nc,
+# Scheme ablation: `snakemake -j2 ablation` -> results/ablation.nc, ablation_dt.nc,
 # results/tables/ablation_*.csv, results/figures/ablation_*.png (docs/pipeline.md).
 # Each variant's options are merged over `scheme`; an empty `variants` makes the target a no-op.
 ablation:
@@ -56,7 +58,7 @@ ablation:
     angles: [2, 15]
     spacings: [0.0005]
 
-# Seeded-perturbation ensembles (issue 6 item 3): `snakemake -j2 ensemble` -> results/ensemble.nc,
+# Seeded-perturbation ensembles: `snakemake -j2 ensemble` -> results/ensemble.nc,
 # results/tables/ensemble.csv, results/figures/ensemble_*.png.  Timing: the main study's `timing`
 # unless overridden here.  Every spacing of the study: the 20 runs at 0.2 mm are about 3/4 of the
 # cost (about 30 min of both cores here; config/ablation_reduced.yaml keeps 1 and 0.8 mm).  Add the
@@ -71,3 +73,19 @@ ensemble:
   angles: [2, 5]
   spacings: [0.001, 0.0008, 0.0005, 0.0002]
   timing: {}
+
+# The paper's claims (results/tables/claims.csv, default target): the normal-gravity claims rest on
+# the ablation runs of this variant at every ablation.normal_gravity_scales (ablation timing).
+claims:
+  normal_gravity: {variant: paper_default, cases: [poiseuille, falling_film], angles: [2], spacings: [0.001, 0.0005]}
+
+# Ablation variants run on the main study's grid and timing: `snakemake -j2 schemes`
+scheme_studies: [consistent]
+
+# Sensitivity to the unstated L: `snakemake -j2 L_study` (ablation timing)
+L_study:
+  variants: [paper_default, consistent]
+  L: [0.008, 0.012, 0.016]
+  cases: [poiseuille, falling_film]
+  angles: [2, 15]
+  spacings: [0.001, 0.0005]

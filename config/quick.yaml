@@ -11,7 +11,7 @@ physics:
   periodic_length: 0.012
   normal_gravity_scale: 1.0
 timing:
-  poiseuille:   {t_end: 0.2, t_compare: 0.2, mean_window: 0.1, output_interval: 0.02}
-  falling_film: {t_end: 0.2, t_compare: 0.2, mean_window: 0.1, output_interval: 0.02}
+  poiseuille:   {t_end: 0.2, t_compare: 0.2, mean_window: 0.1, output_interval: 0.02, t_spinup: 0.02}
+  falling_film: {t_end: 0.2, t_compare: 0.2, mean_window: 0.1, output_interval: 0.02, t_spinup: 0.04}
 scheme: {}
 threads: 1

@@ -84,6 +84,7 @@ VAR_ATTRS = {
     "t_spinup": ("s", "time of the spin-up comparison"),
     "run_config": ("", "resolved run+scheme configuration of the run (JSON)"),
     "run_git_commit": ("", "git commit of the code that produced the run"),
+    "run_host": ("", "processor the run was computed on (its timings hold there)"),
 }
 
 _COMPARISON_MEANING = {
@@ -306,6 +307,7 @@ def analyse_run(
             ds[stat] = ((), float(a[stat]))
     ds["run_config"] = ((), str(a.get("config", "")))
     ds["run_git_commit"] = ((), str(a.get("git_commit", "unknown")))
+    ds["run_host"] = ((), str(a.get("host", "unknown")))
     ds = set_attrs(ds)
     ds.attrs.update(_io.provenance({
         "t_compare": float(t_compare), "mean_window": float(mean_window),

@@ -421,3 +421,11 @@ def claims_table(summary: xr.Dataset, normal_gravity: xr.Dataset | None = None) 
                 if c in comps else "not evaluated")
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def write_claims(summary: xr.Dataset, normal_gravity: xr.Dataset | None, path):
+    """:func:`claims_table` written to ``path`` as CSV (atomically)."""
+    from . import io as _io
+
+    df = claims_table(summary, normal_gravity)
+    return _io.write_text_atomic(df.to_csv(index=False), path)

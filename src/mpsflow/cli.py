@@ -199,6 +199,42 @@ def _cmd_analyse(args):
     return 0
 
 
+def _cmd_compare_reference(args):
+    """Cells of a fresh sweep's tables that moved from the reference set (docs/results):
+    exit 0 when none moved, 1 when some did (each printed), 2 on bad input."""
+    from .reference import compare
+
+    if not args.rtol >= 0:
+        raise ConfigError(f"--rtol={args.rtol!r} must be >= 0")
+    try:
+        moved = compare(args.results, args.reference, rtol=args.rtol)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ConfigError(str(exc)) from None
+    for m in moved:
+        print(m)
+    tables = sorted({m.table for m in moved})
+    print(f"{len(moved)} cell(s) moved beyond rtol={args.rtol:g}"
+          + (f" in {len(tables)} table(s)" if moved else "")
+          + f" ({args.results} against {args.reference})", file=sys.stderr)
+    return 1 if moved else 0
+
+
+def _add_compare_reference(sub, error):
+    c = sub.add_parser("compare-reference",
+                       help="list the cells of a fresh sweep's tables that moved from the "
+                            "reference result set in docs/results (a regression check)")
+    c.error = error
+    c.add_argument("--results", default="results/tables",
+                   help="the fresh tables (default results/tables)")
+    c.add_argument("--reference", default="docs/results",
+                   help="the reference set written by `snakemake -j2 reference` "
+                        "(default docs/results)")
+    c.add_argument("--rtol", type=float, default=1e-6,
+                   help="relative tolerance of a number (default 1e-6; the tables print 4-5 "
+                        "significant digits)")
+    c.set_defaults(func=_cmd_compare_reference)
+
+
 def _cmd_options(args):
     print("run options (RunParams):")
     for k, v in RunParams().to_dict().items():
@@ -250,6 +286,7 @@ def make_parser():
     a.set_defaults(func=_cmd_analyse)
     o = sub.add_parser("options", help="list every run and scheme option with its default")
     o.set_defaults(func=_cmd_options)
+    _add_compare_reference(sub, p.error)
     return p
 
 

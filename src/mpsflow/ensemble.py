@@ -114,7 +114,7 @@ def ensemble_table(ens: xr.Dataset, dim: str = "seed") -> pd.DataFrame:
     df = df.join(members).reset_index()
     for d in rows:
         if df[d].dtype.kind == "f":
-            df[d] = df[d].map(_label)
+            df[d] = df[d].map(label)
     for c in ("n_members", "delta_nu_sign", "delta_nu_any_at_bound"):
         if c in df:
             df[c] = df[c].astype("Int64")

@@ -89,8 +89,9 @@ def collect(
     scal = ["t_compare", "mean_window", "t_spinup"] + list(RUN_STATS)
     for v in scal:
         out[v] = alloc(())
-    out["run_config"] = np.full(shape, "", dtype=object)
-    out["run_git_commit"] = np.full(shape, "", dtype=object)
+    texts = ("run_config", "run_git_commit", "run_host")
+    for v in texts:
+        out[v] = np.full(shape, "", dtype=object)
 
     for ds, p in zip(analyses, pos):
         if not np.allclose(ds["eta"].values, eta):
@@ -107,8 +108,9 @@ def collect(
         for v in scal:
             if v in ds:
                 out[v][p] = float(ds[v].values)
-        out["run_config"][p] = str(ds["run_config"].values)
-        out["run_git_commit"][p] = str(ds["run_git_commit"].values)
+        for v in texts:
+            if v in ds:
+                out[v][p] = str(ds[v].values)
 
     data = {}
     for v, arr in out.items():

@@ -114,7 +114,7 @@ def test_tables_and_figures(tiny):
     err = pd.read_csv(wd / "results/tables/ablation_error_pct.csv")
     assert list(err.columns) == ["variant", "normal_gravity_scale", "case", "angle", "comparison",
                                  "spacing=0.001 m"]
-    assert len(err) == 2 * 2 * 1 * 1 * 2  # variant x ngs x case x angle x comparison
+    assert len(err) == 2 * 2 * 1 * 1 * 3  # variant x ngs x case x angle x comparison
     dn = pd.read_csv(wd / "results/tables/ablation_delta_nu.csv")
     assert len(dn) == len(err)
     assert "order_p" in pd.read_csv(wd / "results/tables/ablation_convergence_order.csv")
@@ -122,7 +122,7 @@ def test_tables_and_figures(tiny):
     assert [c for c in dt.columns if c.startswith("scheme_dt_max=")] == ["scheme_dt_max=0.0001 s",
                                                                   "scheme_dt_max=0.0002 s"]
     ens = pd.read_csv(wd / "results/tables/ensemble.csv")
-    assert len(ens) == 1 * 1 * 1 * 1 * 2
+    assert len(ens) == 1 * 1 * 1 * 1 * 3  # variant x case x angle x spacing x comparison
     for c in ("delta_nu_mean", "delta_nu_std", "delta_nu_min", "delta_nu_max", "delta_nu_sign",
               "error_pct_mean", "error_pct_std", "delta_nu[seed=0]", "delta_nu[seed=1]"):
         assert c in ens.columns, c

@@ -49,7 +49,9 @@ def test_summary(quick_results):
         assert s["error_pct"].dims == ("case", "angle", "spacing", "comparison")
         assert dict(s.sizes)["case"] == 2 and list(s["angle"].values) == ANGLES
         assert list(s["spacing"].values) == [0.001]
-        assert list(s["comparison"].values) == ["snapshot", "mean"]
+        assert list(s["comparison"].values) == ["snapshot", "mean", "spinup"]
+        for m in ("error_pct", "rel_l2_pct", "mse_max2_pct", "mse", "reynolds"):
+            assert s[m].attrs["long_name"], m
         for v, unit in (("error_pct", "%"), ("mse", "m2 s-2"),
                         ("delta_nu", "m2 s-1"), ("delta_nu_rel", "1"), ("vx_sim", "m s-1"),
                         ("vx_exact", "m s-1")):
@@ -66,9 +68,11 @@ def test_summary(quick_results):
 def test_tables_and_figures(quick_results):
     err = pd.read_csv(quick_results / "results/tables/error_pct.csv")
     assert list(err.columns) == ["case", "comparison", "angle", "spacing=0.001 m"]
-    assert len(err) == 8
+    assert len(err) == 2 * 3 * 2  # case x comparison x angle
     dn = pd.read_csv(quick_results / "results/tables/delta_nu.csv")
-    assert len(dn) == 8
+    assert len(dn) == 12
+    measures = pd.read_csv(quick_results / "results/tables/error_measures.csv")
+    assert {"error_pct", "rel_l2_pct", "mse_max2_pct", "mse"} <= set(measures.columns)
     for case in CASES:
         for name in FIGS:
             assert (quick_results / f"results/figures/{case}_{name}.png").stat().st_size > 5000
@@ -81,6 +85,22 @@ def test_tables_and_figures(quick_results):
     # every rule kept a log and a benchmark
     assert list((quick_results / "logs/simulate").rglob("*.log"))
     assert list((quick_results / "benchmarks/out/simulate").rglob("*.tsv"))
+
+
+def test_claims_table(quick_results):
+    """The quick study has no 2 deg runs and no ablation: the claims that need them say which
+    cells are missing; the others are decided."""
+    from mpsflow.claims import CLAIM_IDS
+
+    df = pd.read_csv(quick_results / "results/tables/claims.csv", keep_default_na=False)
+    assert list(df["id"]) == list(CLAIM_IDS)
+    assert set(df["verdict"]) <= {"agrees", "partly", "disagrees", "not evaluated"}
+    rows = df.set_index("id")
+    assert rows.loc["poiseuille_2deg_very_high", "verdict"] == "not evaluated"
+    assert "angle=[2] not in the summary" in rows.loc["poiseuille_2deg_very_high", "measured"]
+    assert "normal-gravity" in rows.loc["damping_vanishes_without_gravity", "measured"]
+    assert rows.loc["film_ge5deg_below_5pct", "verdict"] in {"agrees", "partly", "disagrees"}
+    assert rows.loc["film_ge5deg_below_5pct", "holds"].endswith("of 2")
 
 
 def test_nothing_to_do_then_only_new_spacing_reruns(quick_results, tmp_path):

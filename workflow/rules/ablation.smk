@@ -1,12 +1,9 @@
-# Scheme ablation (issue 6): variant x normal_gravity_scale x case x angle x spacing.
+# Scheme ablation: variant x normal_gravity_scale x case x angle x spacing.
 # `snakemake -j2 ablation` -> results/ablation.nc (same measures as results/summary.nc), the
 # tables results/tables/ablation_*.csv, the figures results/figures/ablation_*.png, and the
 # dt study results/ablation_dt.nc (+ its tables and figure) when ablation.dt_study.variants is set.
 # Variants are configured under `ablation.variants` (name -> Scheme options over `scheme`); the
 # runs use `timing` overridden per case by `ablation.timing`.  See docs/pipeline.md.
-
-
-include: "ablation_common.smk"
 
 
 rule ablation:
@@ -26,19 +23,13 @@ rule simulate_ablation:
     threads: config["threads"]
     priority: simulate_priority
     params:
-        t_end=lambda w: ablation_timing(w.case)["t_end"],
-        output_interval=lambda w: ablation_timing(w.case)["output_interval"],
-        sets=lambda w: simulate_sets(
-            w,
-            scheme_extra=config["ablation"]["variants"][w.variant],
-            run_extra={"normal_gravity_scale": float(w.ngs)},
+        **simulate_params(
+            ABLATION_TIMING,
+            variant_scheme(),
+            lambda w: {"normal_gravity_scale": float(w.ngs)},
         ),
     shell:
-        "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
-        "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
-        "--spacing {wildcards.spacing} --t-end {params.t_end} "
-        "--output-interval {params.output_interval} {params.sets} "
-        "--threads {threads} --out {output} > {log} 2>&1"
+        SIMULATE_SHELL
 
 
 rule analyse_ablation:
@@ -53,9 +44,7 @@ rule analyse_ablation:
     benchmark:
         "benchmarks/out/ablation/analyse/{variant}/ngs{ngs}/{case}/angle{angle}/dx{spacing}.tsv"
     params:
-        analysis=lambda w: ablation_analysis_params(
-            w, config["ablation"]["timing"], {"variant": w.variant}
-        ),
+        analysis=analysis_params(ABLATION_TIMING, lambda w: {"variant": w.variant}),
     script:
         "../scripts/analyse.py"
 
@@ -115,6 +104,8 @@ rule ablation_figures:
 
 
 # ---- dt study: the named variants at every dt_max (the dt_study block) -------------------------
+
+
 rule ablation_dt:
     input:
         ablation_dt_outputs(),
@@ -132,21 +123,15 @@ rule simulate_ablation_dt:
     threads: config["threads"]
     priority: simulate_priority
     params:
-        t_end=lambda w: ablation_timing(w.case)["t_end"],
-        output_interval=lambda w: ablation_timing(w.case)["output_interval"],
-        sets=lambda w: simulate_sets(
-            w,
-            scheme_extra=dt_scheme_extra(w),
-            run_extra={
+        **simulate_params(
+            ABLATION_TIMING,
+            variant_scheme(extra=lambda w: {"dt_max": float(w.dt)}),
+            lambda w: {
                 "normal_gravity_scale": float(config["ablation"]["dt_study"]["normal_gravity_scale"])
             },
         ),
     shell:
-        "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
-        "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
-        "--spacing {wildcards.spacing} --t-end {params.t_end} "
-        "--output-interval {params.output_interval} {params.sets} "
-        "--threads {threads} --out {output} > {log} 2>&1"
+        SIMULATE_SHELL
 
 
 rule analyse_ablation_dt:
@@ -161,8 +146,8 @@ rule analyse_ablation_dt:
     benchmark:
         "benchmarks/out/ablation_dt/analyse/{variant}/dt{dt}/{case}/angle{angle}/dx{spacing}.tsv"
     params:
-        analysis=lambda w: ablation_analysis_params(
-            w, config["ablation"]["timing"], {"variant": w.variant, "scheme_dt_max": float(w.dt)}
+        analysis=analysis_params(
+            ABLATION_TIMING, lambda w: {"variant": w.variant, "scheme_dt_max": float(w.dt)}
         ),
     script:
         "../scripts/analyse.py"
@@ -190,7 +175,7 @@ rule ablation_dt_tables:
     input:
         "results/ablation_dt.nc",
     output:
-        [f"results/tables/ablation_dt_{v}.csv" for v in ABLATION_DT_TABLES],
+        [f"results/tables/ablation_dt_{v}.csv" for v in ABLATION_TABLES],
     conda:
         "../envs/mpsflow.yaml"
     log:
@@ -219,6 +204,3 @@ rule ablation_dt_figure:
         "benchmarks/out/ablation_dt/figure.tsv"
     script:
         "../scripts/ablation_figures.py"
-
-
-include: "ensemble.smk"

@@ -13,6 +13,6 @@ rule analyse:
     benchmark:
         "benchmarks/out/analyse/{case}/angle{angle}/dx{spacing}.tsv"
     params:
-        analysis=analysis_params,
+        analysis=analysis_params(),
     script:
         "../scripts/analyse.py"

@@ -1,27 +1,46 @@
-# Helpers shared by the rules: configuration checks, path builders, per-run parameters.
+# Helpers shared by the rules: the config check, the simulate command, paths, per-run params.
+# The study plan (which runs, their options, the cross-checks) is mpsflow.study.
 import json
 import os
 import shlex
 
-import jsonschema
 import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
+from mpsflow import study
+from mpsflow.scheme import CASES, Scheme
 from mpsflow.plots import FIGURES
-from mpsflow.scheme import ConfigError, RunParams, Scheme, check_compatible
+from mpsflow.study import fmt
+from mpsflow.tables import ABLATION_TABLE_VARS, TABLE_FILES
 
 SCHEMA = "../schemas/config.schema.yaml"
-CASES = ("poiseuille", "falling_film")
-PHYSICS_KEYS = ("nu", "rho", "g", "L", "periodic_length", "normal_gravity_scale")
 
 
 wildcard_constraints:
-    case="poiseuille|falling_film",
+    case="|".join(CASES),
     angle=r"[0-9]+(\.[0-9]+)?",
     spacing=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
     variant=r"[A-Za-z0-9_]+",
     ngs=r"[0-9]+(\.[0-9]+)?",
+    dt=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
+    seed=r"[0-9]+",
+    L=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
+
+
+def check_config(cfg):
+    """Validate the whole configuration before any job; raise WorkflowError naming the key."""
+    with open(workflow.source_path(SCHEMA)) as fh:
+        errors = study.schema_errors(cfg, yaml.safe_load(fh))
+    if errors:
+        raise WorkflowError("invalid configuration:\n  " + "\n  ".join(errors))
+    validate(cfg, SCHEMA)  # sets the schema defaults
+    problems = study.config_problems(cfg)
+    if problems:
+        raise WorkflowError("invalid configuration:\n  " + "\n  ".join(problems))
+
+
+check_config(config)
 
 
 def config_sections(*sections):
@@ -36,158 +55,36 @@ def config_sections(*sections):
 RUN_SECTIONS = ("physics", "timing", "scheme", "analysis")
 STUDY_SECTIONS = ("cases", "angles", "spacings") + RUN_SECTIONS
 
-
-def fmt(x):
-    """How numbers appear in paths: 2, 7.5, 0.0002 (``f"{x:g}"``)."""
-    return f"{float(x):g}"
-
-
-def _schema_errors(cfg):
-    """Every schema violation, each naming its config key (checked before defaults are set)."""
-    with open(workflow.source_path(SCHEMA)) as fh:
-        schema = yaml.safe_load(fh)
-    validator = jsonschema.Draft202012Validator(schema)
-    out = []
-    for err in sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path]):
-        key = ".".join(str(p) for p in err.absolute_path) or "<top level>"
-        allowed = ""
-        if err.validator == "enum":
-            allowed = f" (allowed: {err.validator_value})"
-        out.append(f"config key '{key}': {err.message}{allowed}")
-    return out
+# ---- the one simulate command of every simulate rule ------------------------------------------
+SIMULATE_SHELL = (
+    "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
+    "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
+    "--spacing {wildcards.spacing} --t-end {params.t_end} "
+    "--output-interval {params.output_interval} {params.sets} "
+    "--threads {threads} --out {output} > {log} 2>&1"
+)
 
 
-def check_config(cfg):
-    """Validate the whole configuration before any job; raise WorkflowError naming the key."""
-    errors = _schema_errors(cfg)
-    if errors:
-        raise WorkflowError("invalid configuration:\n  " + "\n  ".join(errors))
-    validate(cfg, SCHEMA)  # sets the schema defaults
-    problems = []
-    try:
-        Scheme.from_dict(cfg["scheme"])
-    except ConfigError as err:
-        problems.append(f"config key 'scheme': {err}")
-    for name, opts in cfg["ablation"]["variants"].items():
-        try:
-            Scheme.from_dict({**cfg["scheme"], **opts})
-        except ConfigError as err:
-            problems.append(f"config key 'ablation.variants.{name}': {err}")
-    for case in dict.fromkeys(cfg["cases"] + (cfg["ablation"]["cases"] if cfg["ablation"]["variants"] else [])):
-        tm = cfg["timing"][case]
-        te, tc, w, dt = tm["t_end"], tm["t_compare"], tm["mean_window"], tm["output_interval"]
-        key = f"timing.{case}"
-        if tc > te * (1 + 1e-12):
-            problems.append(f"config key '{key}.t_compare': {tc} is past t_end={te}")
-        for nm, val in (("t_compare", tc), ("t_end", te)):
-            ratio = val / dt
-            if abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
-                problems.append(
-                    f"config key '{key}.{nm}': {val} is not a multiple of output_interval={dt}"
-                )
-        if w > tc * (1 + 1e-12):
-            problems.append(f"config key '{key}.mean_window': {w} is longer than t_compare={tc}")
-    lo, hi = cfg["analysis"]["delta_nu_bounds"]
-    if not lo < 1 < hi:
-        problems.append(
-            f"config key 'analysis.delta_nu_bounds': [{lo}, {hi}] must satisfy lo < 1 < hi"
-        )
-    runs = all_runs(cfg) + [
-        (c, a, s, {"normal_gravity_scale": g}) for _, g, c, a, s in ablation_runs(cfg)
-    ]
-    for case, angle, spacing, extra in runs:
-        try:
-            params = RunParams.from_dict(run_options(cfg, case, angle, spacing, extra))
-            check_compatible(params, Scheme.from_dict(cfg["scheme"]))
-        except ConfigError as err:
-            problems.append(f"config key{_run_error_key(err, case)}: {err}")
-    if problems:
-        raise WorkflowError("invalid configuration:\n  " + "\n  ".join(dict.fromkeys(problems)))
+def simulate_params(timing_block=None, scheme=None, run_extra=None):
+    """The params of a simulate rule: its case's (merged) timing and the ``--set`` options.
+    ``scheme(w)`` gives the Scheme options, ``run_extra(w)`` RunParams options over physics."""
+
+    def sets(w):
+        opts = {k: config["physics"][k] for k in study.PHYSICS_KEYS}
+        opts.update(run_extra(w) if run_extra else {})
+        opts.update(scheme(w) if scheme else config["scheme"])
+        return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(opts.items()))
+
+    def tm(w, key):
+        return study.merged_timing(config, w.case, timing_block)[key]
+
+    return dict(t_end=lambda w: tm(w, "t_end"),
+                output_interval=lambda w: tm(w, "output_interval"), sets=sets)
 
 
-def _run_error_key(err, case):
-    """Where in config.yaml the option a run's RunParams / check_compatible error names
-    (``ConfigError.key``) comes from: " 'timing.poiseuille.t_end'", ...; the sections that make
-    up a run where it names none of them."""
-    where = {"t_end": f"timing.{case}.t_end", "output_interval": f"timing.{case}.output_interval",
-             "spacing": "spacings", "angle": "angles"}
-    where.update({k: f"physics.{k}" for k in PHYSICS_KEYS})
-    if err.key in where:
-        return f" '{where[err.key]}'"
-    return "s spacings / angles / physics / scheme"
-
-
-def all_runs(cfg):
-    """(case, angle, spacing, extra-options) of every run of the main study."""
-    return [(c, a, s, {}) for c in cfg["cases"] for a in cfg["angles"] for s in cfg["spacings"]]
-
-
-def run_options(cfg, case, angle, spacing, extra=None):
-    """The RunParams + Scheme options of one run: only what that run depends on."""
-    tm = cfg["timing"][case]
-    opts = {k: cfg["physics"][k] for k in PHYSICS_KEYS}
-    opts.update(case=case, angle=float(angle), spacing=float(spacing),
-                t_end=tm["t_end"], output_interval=tm["output_interval"])
-    opts.update(extra or {})
-    return opts
-
-
-# ---- paths ----------------------------------------------------------------------------------
-def run_path(case, angle, spacing):
-    return f"results/runs/{case}/angle{fmt(angle)}/dx{fmt(spacing)}.nc"
-
-
-def analysis_path(case, angle, spacing):
-    return f"results/analysis/{case}/angle{fmt(angle)}/dx{fmt(spacing)}.nc"
-
-
-def figure_paths(cfg):
-    return [f"results/figures/{c}_{n}.png" for c in cfg["cases"] for n in FIGURES]
-
-
-TABLES = [f"results/tables/{v}.csv" for v in ("error_pct", "delta_nu", "delta_nu_rel", "delta_nu_at_bound")]
-
-
-def all_analyses(wildcards=None):
-    return [analysis_path(c, a, s) for c, a, s, _ in all_runs(config)]
-
-
-def ablation_runs(cfg):
-    """(variant, normal_gravity_scale, case, angle, spacing) of every ablation run."""
-    ab = cfg["ablation"]
-    return [(v, g, c, a, s) for v in ab["variants"] for g in ab["normal_gravity_scales"]
-            for c in ab["cases"] for a in ab["angles"] for s in ab["spacings"]]
-
-
-def ablation_path(kind, variant, ngs, case, angle, spacing):
-    return (f"results/ablation/{kind}/{variant}/ngs{fmt(ngs)}/{case}/angle{fmt(angle)}/"
-            f"dx{fmt(spacing)}.nc")
-
-
-def ablation_analyses(wildcards=None):
-    return [ablation_path("analysis", *r) for r in ablation_runs(config)]
-
-
-def ablation_targets():
-    return ["results/ablation.nc"] if config["ablation"]["variants"] else []
-
-
-def all_targets():
-    return ["results/summary.nc"] + TABLES + figure_paths(config)
-
-
-# ---- per-run parameters (the only config a job sees, so only its changes rerun it) ------------
-def simulate_sets(wildcards, scheme_extra=None, run_extra=None):
-    """``--set key=value`` arguments of one run (physics, scheme), shell-quoted."""
-    opts = {k: config["physics"][k] for k in PHYSICS_KEYS}
-    opts.update(run_extra or {})
-    opts.update(config["scheme"])
-    opts.update(scheme_extra or {})
-    return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(opts.items()))
-
-
-def timing(wildcards, key):
-    return config["timing"][wildcards.case][key]
+def variant_scheme(block="ablation", extra=None):
+    """Scheme options of a run of ``{block}.variants[{variant}]`` (``extra(w)`` on top)."""
+    return lambda w: study.scheme_options(config, w.variant, block, extra(w) if extra else None)
 
 
 def simulate_priority(wildcards):
@@ -197,13 +94,172 @@ def simulate_priority(wildcards):
     return int(round(10.0 * t_end * (1e-3 / float(wildcards.spacing)) ** 2))
 
 
-def analysis_params(wildcards):
-    """analyse_run keyword arguments of one run (its case's timing and the analysis block)."""
-    tm = config["timing"][wildcards.case]
-    an = config["analysis"]
-    return dict(t_compare=tm["t_compare"], mean_window=tm["mean_window"],
-                eta_points=an["eta_points"], delta_nu_bounds=list(an["delta_nu_bounds"]),
-                y_position=an["y_position"])
+def analysis_params(timing_block=None, labels=None):
+    """The analyse rules' params: ``analysis.analyse_run`` keyword arguments of the job's case
+    (``labels(w)``: extra coordinates such as the variant)."""
+    return lambda w: study.analysis_params(config, w.case, timing_block,
+                                           labels(w) if labels else None)
 
 
-check_config(config)
+# ---- paths and targets ----------------------------------------------------------------------
+def run_path(kind, case, angle, spacing):
+    return f"results/{kind}/{case}/angle{fmt(angle)}/dx{fmt(spacing)}.nc"
+
+
+def ablation_path(kind, variant, ngs, case, angle, spacing):
+    return (f"results/ablation/{kind}/{variant}/ngs{fmt(ngs)}/{case}/angle{fmt(angle)}/"
+            f"dx{fmt(spacing)}.nc")
+
+
+def all_analyses(wildcards=None):
+    return [run_path("analysis", c, a, s) for c, a, s in study.main_runs(config)]
+
+
+def figure_paths(cfg):
+    return [f"results/figures/{c}_{n}.png" for c in cfg["cases"] for n in FIGURES]
+
+
+TABLES = [f"results/tables/{v}.csv" for v in TABLE_FILES]
+ABLATION_TABLES = tuple(ABLATION_TABLE_VARS) + ("convergence_order",)
+
+
+def all_targets():
+    return (["results/summary.nc", "results/tables/claims.csv"] + TABLES
+            + figure_paths(config))
+
+
+# ---- ablation ----------------------------------------------------------------------------------
+ABLATION_FIGURES = ("normal_gravity", "convergence")  # results/figures/ablation_{case}_{name}.png
+
+
+def ablation_analyses(wildcards=None):
+    return [ablation_path("analysis", *r) for r in study.ablation_runs(config)]
+
+
+def ablation_outputs():
+    """Every file of the `ablation` target (nothing when ablation.variants is empty)."""
+    ab = config["ablation"]
+    if not ab["variants"]:
+        return []
+    out = ["results/ablation.nc"]
+    out += [f"results/tables/ablation_{v}.csv" for v in ABLATION_TABLES]
+    out += [f"results/figures/ablation_{c}_{n}.png" for c in ab["cases"] for n in ABLATION_FIGURES]
+    return out + ablation_dt_outputs()
+
+
+def ablation_dt_outputs():
+    """Every file of the dt study (target `ablation_dt`, also part of `ablation`)."""
+    if not (config["ablation"]["variants"] and config["ablation"]["dt_study"]["variants"]):
+        return []
+    return (["results/ablation_dt.nc", "results/figures/ablation_dt_convergence.png"]
+            + [f"results/tables/ablation_dt_{v}.csv" for v in ABLATION_TABLES])
+
+
+def dt_run_input(w):
+    """The run of one dt-study point: the main ablation's run file when that run exists in the
+    ablation grid with the same effective dt_max (no duplicate simulation), else its own."""
+    ab, d = config["ablation"], config["ablation"]["dt_study"]
+    ngs = float(d["normal_gravity_scale"])
+    own_dt = Scheme.from_dict(study.scheme_options(config, w.variant)).dt_max
+    in_grid = (any(abs(float(g) - ngs) < 1e-12 for g in ab["normal_gravity_scales"])
+               and w.case in ab["cases"]
+               and any(fmt(a) == w.angle for a in ab["angles"])
+               and any(fmt(s) == w.spacing for s in ab["spacings"]))
+    if in_grid and abs(own_dt - float(w.dt)) <= 1e-12 * own_dt:
+        return ablation_path("runs", w.variant, ngs, w.case, w.angle, w.spacing)
+    return f"results/ablation_dt/runs/{w.variant}/dt{w.dt}/{w.case}/angle{w.angle}/dx{w.spacing}.nc"
+
+
+def dt_analyses(wildcards=None):
+    return [f"results/ablation_dt/analysis/{v}/dt{fmt(dt)}/{c}/angle{fmt(a)}/dx{fmt(s)}.nc"
+            for v, dt, c, a, s in study.dt_study_runs(config)]
+
+
+ABLATION_TIMING = config["ablation"]["timing"]
+
+
+# ---- ensemble ----------------------------------------------------------------------------------
+ENSEMBLE_TIMING = config["ensemble"]["timing"]
+
+
+def ensemble_path(kind, variant, case, angle, spacing, seed):
+    return (f"results/ensemble/{kind}/{variant}/{case}/angle{fmt(angle)}/dx{fmt(spacing)}/"
+            f"seed{int(seed)}.nc")
+
+
+def ensemble_analyses(wildcards=None):
+    return [ensemble_path("analysis", *r) for r in study.ensemble_runs(config)]
+
+
+def ensemble_outputs():
+    """Every file of the `ensemble` target (nothing when ensemble.variants is empty)."""
+    if not config["ensemble"]["variants"]:
+        return []
+    return ["results/ensemble.nc", "results/tables/ensemble.csv",
+            "results/figures/ensemble_delta_nu.png", "results/figures/ensemble_error.png"]
+
+
+# ---- collect -----------------------------------------------------------------------------------
+def normal_gravity_analyses(variant):
+    """The ablation analyses behind the normal-gravity claims of ``variant`` (none when the
+    ablation has no such variant)."""
+    if variant not in config["ablation"]["variants"]:
+        return []
+    return [ablation_path("analysis", variant, *r[1:])
+            for r in study.normal_gravity_runs(config)]
+
+
+def normal_gravity_input(variant):
+    """The claims rule's normal-gravity collection, or nothing without its runs."""
+    return (
+        {"normal_gravity": f"results/normal_gravity/{variant}.nc"}
+        if normal_gravity_analyses(variant)
+        else {}
+    )
+
+
+# ---- schemes -----------------------------------------------------------------------------------
+def scheme_analyses(wildcards):
+    return [run_path(f"schemes/{wildcards.variant}/analysis", c, a, s)
+            for c, a, s in study.main_runs(config)]
+
+
+def scheme_outputs():
+    out = []
+    for v in config["scheme_studies"]:
+        out.append(f"results/schemes/{v}/summary.nc")
+        out += [f"results/tables/schemes/{v}/{t}.csv" for t in TABLE_FILES + ("claims",)]
+    return out
+
+
+# ---- L_study -----------------------------------------------------------------------------------
+def L_analyses(wildcards=None):
+    return [f"results/L_study/analysis/{v}/L{fmt(L)}/{c}/angle{fmt(a)}/dx{fmt(s)}.nc"
+            for v, L, c, a, s in study.L_study_runs(config)]
+
+
+def L_outputs():
+    if not config["L_study"]["variants"]:
+        return []
+    return ["results/L_study.nc"] + [f"results/tables/L_study_{v}.csv" for v in ABLATION_TABLES]
+
+
+# ---- reference ---------------------------------------------------------------------------------
+def reference_tables():
+    """{path relative to results/tables: file} of every table the configuration makes."""
+    files = TABLES + ["results/tables/claims.csv"]
+    files += [p for p in ablation_outputs() if p.startswith("results/tables/")]
+    files += [p for p in ensemble_outputs() if p.startswith("results/tables/")]
+    files += [p for p in scheme_outputs() if p.startswith("results/tables/")]
+    files += [p for p in L_outputs() if p.startswith("results/tables/")]
+    return {os.path.relpath(p, "results/tables"): p for p in files}
+
+
+def reference_summaries():
+    out = {"main": "results/summary.nc"}
+    for name, path in (("ablation", "results/ablation.nc"), ("ablation_dt", "results/ablation_dt.nc"),
+                       ("ensemble", "results/ensemble.nc"), ("L_study", "results/L_study.nc")):
+        if path in ablation_outputs() + ensemble_outputs() + L_outputs():
+            out[name] = path
+    out.update({f"schemes/{v}": f"results/schemes/{v}/summary.nc" for v in config["scheme_studies"]})
+    return out

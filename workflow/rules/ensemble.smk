@@ -1,8 +1,8 @@
-# Seeded-perturbation ensembles (issue 6 item 3): is the sign of delta-nu beyond the noise?
+# Seeded-perturbation ensembles: is the sign of delta-nu beyond the noise?
 # `snakemake -j2 ensemble` -> results/ensemble.nc (members + mean, std, min, max, verdict),
 # results/tables/ensemble.csv, results/figures/ensemble_{delta_nu,error}.png.
 # Every variant x case x angle x spacing x seed of the `ensemble` block, with the initial fluid
-# lattice displaced by `perturbation` l0 (RunParams perturbation, seed).  Included by ablation.smk.
+# lattice displaced by `perturbation` l0 (RunParams perturbation, seed).
 
 
 rule ensemble:
@@ -22,22 +22,16 @@ rule simulate_ensemble:
     threads: config["threads"]
     priority: simulate_priority
     params:
-        t_end=lambda w: ensemble_timing(w.case)["t_end"],
-        output_interval=lambda w: ensemble_timing(w.case)["output_interval"],
-        sets=lambda w: simulate_sets(
-            w,
-            scheme_extra=config["ensemble"]["variants"][w.variant],
-            run_extra={
+        **simulate_params(
+            ENSEMBLE_TIMING,
+            variant_scheme("ensemble"),
+            lambda w: {
                 "perturbation": float(config["ensemble"]["perturbation"]),
                 "seed": int(w.seed),
             },
         ),
     shell:
-        "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
-        "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
-        "--spacing {wildcards.spacing} --t-end {params.t_end} "
-        "--output-interval {params.output_interval} {params.sets} "
-        "--threads {threads} --out {output} > {log} 2>&1"
+        SIMULATE_SHELL
 
 
 rule analyse_ensemble:
@@ -52,8 +46,8 @@ rule analyse_ensemble:
     benchmark:
         "benchmarks/out/ensemble/analyse/{variant}/{case}/angle{angle}/dx{spacing}/seed{seed}.tsv"
     params:
-        analysis=lambda w: ablation_analysis_params(
-            w, config["ensemble"]["timing"], {"variant": w.variant, "seed": int(w.seed)}
+        analysis=analysis_params(
+            ENSEMBLE_TIMING, lambda w: {"variant": w.variant, "seed": int(w.seed)}
         ),
     script:
         "../scripts/analyse.py"

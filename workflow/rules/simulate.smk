@@ -14,12 +14,6 @@ rule simulate:
     threads: config["threads"]
     priority: simulate_priority
     params:
-        t_end=lambda w: timing(w, "t_end"),
-        output_interval=lambda w: timing(w, "output_interval"),
-        sets=simulate_sets,
+        **simulate_params(),
     shell:
-        "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
-        "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
-        "--spacing {wildcards.spacing} --t-end {params.t_end} "
-        "--output-interval {params.output_interval} {params.sets} "
-        "--threads {threads} --out {output} > {log} 2>&1"
+        SIMULATE_SHELL

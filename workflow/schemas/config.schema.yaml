@@ -46,10 +46,10 @@ properties:
     properties:
       poiseuille:
         $ref: "#/$defs/timing"
-        default: {t_end: 5.0, t_compare: 5.0, mean_window: 2.5, output_interval: 0.01}
+        default: {t_end: 5.0, t_compare: 5.0, mean_window: 2.5, output_interval: 0.01, t_spinup: 0.01}
       falling_film:
         $ref: "#/$defs/timing"
-        default: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01}
+        default: {t_end: 1.5, t_compare: 1.5, mean_window: 0.75, output_interval: 0.01, t_spinup: 0.04}
   scheme:
     description: >
       options of mpsflow.scheme.Scheme passed to every run as --set key=value (empty = the
@@ -209,6 +209,81 @@ properties:
         description: per-case override of the top-level timing block for the ensemble runs
         $ref: "#/$defs/timing_override"
         default: {}
+  claims:
+    description: >
+      the paper's claims (mpsflow.claims), results/tables/claims.csv in the default target; the
+      normal-gravity claims rest on the ablation runs of `normal_gravity.variant` at every
+      ablation.normal_gravity_scales, at these angles and spacings (ablation timing)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      normal_gravity:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          variant: {description: "name of an ablation.variants entry (the paper's scheme)", type: string, default: paper_default}
+          cases:
+            type: array
+            items: {type: string, enum: [poiseuille, falling_film]}
+            uniqueItems: true
+            default: [poiseuille, falling_film]
+          angles:
+            type: array
+            items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+            uniqueItems: true
+            minItems: 1
+            default: [2]
+          spacings:
+            type: array
+            items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+            uniqueItems: true
+            minItems: 1
+            default: [0.001, 0.0005]
+  scheme_studies:
+    description: >
+      names of ablation.variants run on the main study's grid (cases x angles x spacings) and
+      timing, target `snakemake -j2 schemes`: results/schemes/{name}/summary.nc,
+      results/tables/schemes/{name}/*.csv with their claims
+    type: array
+    items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+    uniqueItems: true
+    default: []
+  L_study:
+    description: >
+      sensitivity to the unstated channel width / film thickness L, target `snakemake -j2
+      L_study`: the named ablation variants at every L (ablation timing), results/L_study.nc
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      variants:
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        uniqueItems: true
+        default: []
+      L:
+        description: values of physics.L (m); each a multiple of every spacing of the block
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        uniqueItems: true
+        default: [0.008, 0.012, 0.016]
+      cases:
+        type: array
+        items: {type: string, enum: [poiseuille, falling_film]}
+        uniqueItems: true
+        default: [poiseuille, falling_film]
+      angles:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90}
+        uniqueItems: true
+        default: [2, 15]
+      spacings:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+        uniqueItems: true
+        default: [0.001, 0.0005]
 $defs:
   timing:
     type: object
@@ -219,6 +294,7 @@ $defs:
       t_compare: {description: comparison time (s), must be an output time <= t_end, type: number, exclusiveMinimum: 0}
       mean_window: {description: averaging window ending at t_compare (s), type: number, minimum: 0}
       output_interval: {description: profile recording interval (s), type: number, exclusiveMinimum: 0}
+      t_spinup: {description: "time of the spin-up comparison (s), an output time <= t_end; left out: no spin-up comparison", type: number, exclusiveMinimum: 0}
   timing_override:
     type: object
     additionalProperties: false
@@ -233,3 +309,4 @@ $defs:
       t_compare: {type: number, exclusiveMinimum: 0}
       mean_window: {type: number, minimum: 0}
       output_interval: {type: number, exclusiveMinimum: 0}
+      t_spinup: {type: number, exclusiveMinimum: 0}

@@ -1,0 +1,266 @@
+"""The study plan: which runs a configuration asks for, their options, and its cross-checks.
+
+The pipeline (``workflow/rules/*.smk``) validates ``config.yaml`` against its JSON schema, then
+calls :func:`config_problems` for everything a schema cannot say (a comparison time that is not
+an output time, a variant name that does not exist, a spacing that does not divide L, a scheme
+option that ``Scheme`` refuses); every message names the config key.  The run lists and the
+per-run options below are the only place the sweeps are enumerated.
+
+Sweeps (each a list of tuples):
+
+* ``main_runs``: case x angle x spacing, the paper's study (``results/runs/...``);
+* ``ablation_runs``: variant x normal_gravity_scale x case x angle x spacing;
+* ``dt_study_runs``: variant x dt_max x case x angle x spacing;
+* ``ensemble_runs``: variant x case x angle x spacing x seed;
+* ``normal_gravity_runs``: the ablation runs the normal-gravity claims rest on;
+* ``scheme_study_runs``: a variant on the main grid with the main timing;
+* ``L_study_runs``: variant x L x case x angle x spacing.
+"""
+from __future__ import annotations
+
+import jsonschema
+
+from .scheme import ConfigError, RunParams, Scheme, check_compatible
+
+PHYSICS_KEYS = ("nu", "rho", "g", "L", "periodic_length", "normal_gravity_scale")
+TIMING_KEYS = ("t_end", "t_compare", "mean_window", "output_interval", "t_spinup")
+
+
+def fmt(x) -> str:
+    """How numbers appear in paths: 2, 7.5, 0.0002 (``f"{x:g}"``)."""
+    return f"{float(x):g}"
+
+
+def merged_timing(cfg, case, override=None) -> dict:
+    """timing.{case} with the keys of ``override[case]`` replaced (ablation / ensemble blocks)."""
+    return {**cfg["timing"][case], **(override or {}).get(case, {})}
+
+
+def timing_problems(tm: dict, key: str) -> list[str]:
+    """What is wrong with one case's timing block ``tm`` (config key ``key``)."""
+    te, tc, w, dt = tm["t_end"], tm["t_compare"], tm["mean_window"], tm["output_interval"]
+    out = []
+    if dt > te * (1 + 1e-12):
+        out.append(f"config key '{key}.output_interval': output_interval={dt} is longer than "
+                   f"t_end={te}; it must be <= t_end")
+    if tc > te * (1 + 1e-12):
+        out.append(f"config key '{key}.t_compare': {tc} is past t_end={te}")
+    times = [("t_compare", tc), ("t_end", te)]
+    ts = tm.get("t_spinup")
+    if ts is not None:
+        times.append(("t_spinup", ts))
+        if ts > te * (1 + 1e-12):
+            out.append(f"config key '{key}.t_spinup': {ts} is past t_end={te}")
+    for nm, val in times:
+        ratio = val / dt
+        if abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
+            out.append(f"config key '{key}.{nm}': {val} is not a multiple of output_interval={dt}")
+    if w > tc * (1 + 1e-12):
+        out.append(f"config key '{key}.mean_window': {w} is longer than t_compare={tc}")
+    return out
+
+
+# ---- the sweeps ---------------------------------------------------------------------------------
+def main_runs(cfg):
+    """(case, angle, spacing) of every run of the main study."""
+    return [(c, a, s) for c in cfg["cases"] for a in cfg["angles"] for s in cfg["spacings"]]
+
+
+def ablation_runs(cfg):
+    """(variant, normal_gravity_scale, case, angle, spacing) of every ablation run."""
+    ab = cfg["ablation"]
+    return [(v, g, c, a, s) for v in ab["variants"] for g in ab["normal_gravity_scales"]
+            for c in ab["cases"] for a in ab["angles"] for s in ab["spacings"]]
+
+
+def dt_study_runs(cfg):
+    """(variant, dt_max, case, angle, spacing) of every run of the ablation dt study."""
+    d = cfg["ablation"]["dt_study"]
+    return [(v, dt, c, a, s) for v in d["variants"] for dt in d["dt_max"]
+            for c in d["cases"] for a in d["angles"] for s in d["spacings"]]
+
+
+def ensemble_runs(cfg):
+    """(variant, case, angle, spacing, seed) of every ensemble run."""
+    e = cfg["ensemble"]
+    return [(v, c, a, s, n) for v in e["variants"] for c in e["cases"] for a in e["angles"]
+            for s in e["spacings"] for n in e["seeds"]]
+
+
+def normal_gravity_runs(cfg):
+    """(variant, normal_gravity_scale, case, angle, spacing) of the ablation runs behind the
+    normal-gravity claims (``claims.normal_gravity``)."""
+    ng = cfg["claims"]["normal_gravity"]
+    return [(ng["variant"], g, c, a, s) for g in cfg["ablation"]["normal_gravity_scales"]
+            for c in ng["cases"] for a in ng["angles"] for s in ng["spacings"]]
+
+
+def scheme_study_runs(cfg):
+    """(variant, case, angle, spacing) of every run of the scheme studies."""
+    return [(v, c, a, s) for v in cfg["scheme_studies"] for c, a, s in main_runs(cfg)]
+
+
+def L_study_runs(cfg):
+    """(variant, L, case, angle, spacing) of every run of the L-sensitivity study."""
+    d = cfg["L_study"]
+    return [(v, L, c, a, s) for v in d["variants"] for L in d["L"] for c in d["cases"]
+            for a in d["angles"] for s in d["spacings"]]
+
+
+# ---- per-run options ----------------------------------------------------------------------------
+def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
+    """The RunParams options of one run: only what that run depends on (``timing``: its
+    case's merged timing block, default ``timing.{case}``)."""
+    tm = timing or cfg["timing"][case]
+    opts = {k: cfg["physics"][k] for k in PHYSICS_KEYS}
+    opts.update(case=case, angle=float(angle), spacing=float(spacing),
+                t_end=tm["t_end"], output_interval=tm["output_interval"])
+    opts.update(extra or {})
+    return opts
+
+
+def scheme_options(cfg, variant=None, block="ablation", extra=None) -> dict:
+    """The Scheme options of one run: ``scheme`` with the variant's options over it."""
+    opts = dict(cfg["scheme"])
+    if variant is not None:
+        opts.update(cfg[block]["variants"][variant])
+    opts.update(extra or {})
+    return opts
+
+
+def analysis_params(cfg, case, timing_override=None, labels=None) -> dict:
+    """``analysis.analyse_run`` keyword arguments of one run of ``case``."""
+    tm = merged_timing(cfg, case, timing_override)
+    an = cfg["analysis"]
+    out = dict(t_compare=tm["t_compare"], mean_window=tm["mean_window"],
+               t_spinup=tm.get("t_spinup"), eta_points=an["eta_points"],
+               delta_nu_bounds=list(an["delta_nu_bounds"]), y_position=an["y_position"])
+    if labels:
+        out["labels"] = labels
+    return out
+
+
+# ---- validation ---------------------------------------------------------------------------------
+def schema_errors(cfg, schema) -> list[str]:
+    """Every violation of the JSON ``schema``, each naming its config key (before defaults)."""
+    validator = jsonschema.Draft202012Validator(schema)
+    out = []
+    for err in sorted(validator.iter_errors(cfg), key=lambda e: [str(p) for p in e.absolute_path]):
+        key = ".".join(str(p) for p in err.absolute_path) or "<top level>"
+        allowed = f" (allowed: {err.validator_value})" if err.validator == "enum" else ""
+        out.append(f"config key '{key}': {err.message}{allowed}")
+    return out
+
+
+def _run_error_key(err, case):
+    """Where in config.yaml the option a run's RunParams / check_compatible error names
+    (``ConfigError.key``) comes from: " 'timing.poiseuille.t_end'", ...; the sections that make
+    up a run where it names none of them."""
+    where = {"t_end": f"timing.{case}.t_end", "output_interval": f"timing.{case}.output_interval",
+             "spacing": "spacings", "angle": "angles"}
+    where.update({k: f"physics.{k}" for k in PHYSICS_KEYS})
+    if err.key in where:
+        return f" '{where[err.key]}'"
+    return "s spacings / angles / physics / scheme"
+
+
+def _names_problems(cfg, names, key):
+    known = sorted(cfg["ablation"]["variants"])
+    return [f"config key '{key}': {n!r} is not one of ablation.variants ({known})"
+            for n in names if n not in cfg["ablation"]["variants"]]
+
+
+def _scheme_problems(cfg):
+    out = []
+    try:
+        Scheme.from_dict(cfg["scheme"])
+    except ConfigError as err:
+        out.append(f"config key 'scheme': {err}")
+    for block in ("ablation", "ensemble"):
+        for name, opts in cfg[block]["variants"].items():
+            try:
+                Scheme.from_dict({**cfg["scheme"], **opts})
+            except ConfigError as err:
+                out.append(f"config key '{block}.variants.{name}': {err}")
+    d = cfg["ablation"]["dt_study"]
+    for name in d["variants"]:
+        for dt in d["dt_max"]:
+            try:
+                Scheme.from_dict(scheme_options(cfg, name, extra={"dt_max": dt})
+                                 if name in cfg["ablation"]["variants"] else {})
+            except ConfigError as err:
+                out.append(f"config key 'ablation.dt_study.dt_max': {err}")
+    return out
+
+
+def _timing_blocks(cfg):
+    """(merged timing, config key) of every case of every sweep that is switched on."""
+    ab, ens = cfg["ablation"], cfg["ensemble"]
+    out = [(merged_timing(cfg, c), f"timing.{c}") for c in cfg["cases"]]
+    ab_cases = set()
+    if ab["variants"]:
+        ab_cases |= set(ab["cases"])
+    if ab["dt_study"]["variants"]:
+        ab_cases |= set(ab["dt_study"]["cases"])
+    if cfg["L_study"]["variants"]:
+        ab_cases |= set(cfg["L_study"]["cases"])
+    if ab["variants"] and cfg["claims"]["normal_gravity"]["variant"] in ab["variants"]:
+        ab_cases |= set(cfg["claims"]["normal_gravity"]["cases"])
+    out += [(merged_timing(cfg, c, ab["timing"]), f"ablation.timing.{c}") for c in sorted(ab_cases)]
+    if ens["variants"]:
+        out += [(merged_timing(cfg, c, ens["timing"]), f"ensemble.timing.{c}") for c in ens["cases"]]
+    return out
+
+
+def _run_problems(cfg):
+    """Every run of every sweep built as RunParams (and checked against its scheme)."""
+    ab, ens = cfg["ablation"], cfg["ensemble"]
+
+    def t(case, block):
+        return merged_timing(cfg, case, block)
+
+    runs = [(c, a, s, {}, t(c, None), None, "ablation") for c, a, s in main_runs(cfg)]
+    runs += [(c, a, s, {"normal_gravity_scale": g}, t(c, ab["timing"]), v, "ablation")
+             for v, g, c, a, s in ablation_runs(cfg)]
+    runs += [(c, a, s, {"normal_gravity_scale": ab["dt_study"]["normal_gravity_scale"]},
+              t(c, ab["timing"]), v, "ablation") for v, _, c, a, s in dt_study_runs(cfg)
+             if v in ab["variants"]]
+    runs += [(c, a, s, {"perturbation": ens["perturbation"], "seed": n}, t(c, ens["timing"]), v,
+              "ensemble") for v, c, a, s, n in ensemble_runs(cfg)]
+    runs += [(c, a, s, {}, t(c, None), v, "ablation") for v, c, a, s in scheme_study_runs(cfg)
+             if v in ab["variants"]]
+    runs += [(c, a, s, {"L": L}, t(c, ab["timing"]), v, "ablation")
+             for v, L, c, a, s in L_study_runs(cfg) if v in ab["variants"]]
+    if cfg["claims"]["normal_gravity"]["variant"] in ab["variants"]:
+        runs += [(c, a, s, {"normal_gravity_scale": g}, t(c, ab["timing"]), v, "ablation")
+                 for v, g, c, a, s in normal_gravity_runs(cfg)]
+    out = []
+    for case, angle, spacing, extra, tm, variant, block in runs:
+        try:
+            params = RunParams.from_dict(run_options(cfg, case, angle, spacing, extra, tm))
+            check_compatible(params, Scheme.from_dict(scheme_options(cfg, variant, block)))
+        except ConfigError as err:
+            if "L" in extra and err.key in ("L", "spacing"):
+                out.append(f"config key 'L_study': {err}")
+            else:
+                out.append(f"config key{_run_error_key(err, case)}: {err}")
+    return out
+
+
+def config_problems(cfg) -> list[str]:
+    """Every cross-check of a configuration (after the schema filled its defaults), each
+    naming its config key; an empty list when the configuration can run."""
+    problems = _scheme_problems(cfg)
+    for tm, key in _timing_blocks(cfg):
+        problems += timing_problems(tm, key)
+    lo, hi = cfg["analysis"]["delta_nu_bounds"]
+    if not lo < 1 < hi:
+        problems.append(
+            f"config key 'analysis.delta_nu_bounds': [{lo}, {hi}] must satisfy lo < 1 < hi")
+    problems += _names_problems(cfg, cfg["ablation"]["dt_study"]["variants"],
+                                "ablation.dt_study.variants")
+    problems += _names_problems(cfg, cfg["scheme_studies"], "scheme_studies")
+    problems += _names_problems(cfg, cfg["L_study"]["variants"], "L_study.variants")
+    if not problems:  # the runs are built only from options that passed the checks above
+        problems += _run_problems(cfg)
+    return list(dict.fromkeys(problems))

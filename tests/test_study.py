@@ -1,0 +1,75 @@
+"""mpsflow.study: the sweeps a configuration asks for and its cross-checks (key names)."""
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mpsflow import study
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+
+def resolved(overrides=None, base="config.yaml"):
+    """config.yaml (or another file) with ``overrides`` deep-merged, schema defaults set."""
+    from snakemake.utils import update_config, validate
+
+    cfg = yaml.safe_load((ROOT / base).read_text())
+    update_config(cfg, overrides or {})
+    validate(cfg, str(SCHEMA))
+    return cfg
+
+
+def test_the_shipped_configs_have_no_problems():
+    for name in ("config.yaml", "config/quick.yaml"):
+        assert study.config_problems(resolved(base=name)) == [], name
+
+
+def test_sweep_sizes_of_the_default_config():
+    cfg = resolved()
+    assert len(study.main_runs(cfg)) == 2 * 5 * 4
+    assert len(study.normal_gravity_runs(cfg)) == 4 * 2 * 1 * 2
+    assert len(study.scheme_study_runs(cfg)) == 40
+    assert len(study.L_study_runs(cfg)) == 2 * 3 * 2 * 2 * 2
+    assert {r[0] for r in study.normal_gravity_runs(cfg)} == {"paper_default"}
+
+
+@pytest.mark.parametrize("overrides,expect", [
+    ({"timing": {"poiseuille": {"t_spinup": 0.015}}},
+     "config key 'timing.poiseuille.t_spinup': 0.015 is not a multiple of output_interval=0.01"),
+    ({"timing": {"falling_film": {"t_spinup": 2.0}}},
+     "config key 'timing.falling_film.t_spinup': 2.0 is past t_end=1.5"),
+    ({"timing": {"poiseuille": {"t_compare": 6.0}}},
+     "config key 'timing.poiseuille.t_compare': 6.0 is past t_end=5.0"),
+    ({"scheme_studies": ["consistant"]},
+     "config key 'scheme_studies': 'consistant' is not one of ablation.variants"),
+    ({"L_study": {"variants": ["nope"]}}, "config key 'L_study.variants': 'nope'"),
+    ({"L_study": {"L": [0.0105]}}, "config key 'L_study': spacing=0.001 does not divide L=0.0105"),
+    ({"ablation": {"variants": {"bad": {"gradient": "bogus"}}}},
+     "config key 'ablation.variants.bad': gradient='bogus' is not allowed"),
+    ({"analysis": {"delta_nu_bounds": [2.0, 3.0]}},
+     "config key 'analysis.delta_nu_bounds': [2.0, 3.0] must satisfy lo < 1 < hi"),
+    ({"spacings": [0.0007]}, "config key 'spacings': spacing=0.0007"),
+])
+def test_problems_name_the_key(overrides, expect):
+    problems = study.config_problems(resolved(overrides))
+    assert any(expect in p for p in problems), problems
+
+
+def test_schema_errors_name_the_key_and_the_allowed_values():
+    cfg = yaml.safe_load((ROOT / "config/quick.yaml").read_text())
+    bad = copy.deepcopy(cfg)
+    bad["cases"] = ["poiseuile"]
+    bad["angels"] = [5]
+    errs = study.schema_errors(bad, yaml.safe_load(SCHEMA.read_text()))
+    assert any("config key 'cases.0'" in e and "allowed" in e for e in errs), errs
+    assert any("angels" in e for e in errs), errs
+
+
+def test_analysis_params_follow_the_timing_block():
+    cfg = resolved()
+    p = study.analysis_params(cfg, "poiseuille", cfg["ablation"]["timing"], {"variant": "x"})
+    assert (p["t_compare"], p["mean_window"], p["t_spinup"]) == (2.0, 1.0, 0.01)
+    assert p["labels"] == {"variant": "x"}
+    assert study.analysis_params(cfg, "falling_film")["t_spinup"] == 0.04
