@@ -6,6 +6,11 @@ status 2 and one message that names the key, the value and what is allowed, befo
 without writing a file or creating a directory.  A run that fails a health check exits with status
 3, names the step and the reason, and writes no result file.  A failure while writing the result
 exits with status 1 (the atomic writer leaves no file at --out); an interrupt (Ctrl-C) with 130.
+
+``--checkpoint-interval`` / ``--checkpoint-every-s`` write checkpoints beside --out and
+``--resume`` continues from the newest one (``checkpoint.py``, docs/reliability.md): a
+checkpoint of other options is refused with status 2, naming them; an unreadable one is
+removed with a warning and the next older one (or t = 0) taken.
 """
 from __future__ import annotations
 
@@ -123,16 +128,33 @@ def _cmd_simulate(args):
             f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
             f"(NUMBA_NUM_THREADS)")
     numba.set_num_threads(args.threads)
+    from . import checkpoint
     from .solver import Simulation, SimulationError
 
+    every = checkpoint.check_flags(args.checkpoint_interval, args.checkpoint_every_s,
+                                   params.output_interval)
+    resume = checkpoint.find_resume(out, params, scheme) if args.resume else None
     sim = Simulation(params, scheme, progress=not args.quiet)
+    rec = checkpoint.restore(sim, resume) if resume is not None else None
+    if resume is not None and not args.quiet:
+        print(f"[mpsflow] resuming from {resume.path} (t = {resume.time:g} s, step "
+              f"{sim.step_count})", file=sys.stderr)
+    ckpt = None
+    if every or args.checkpoint_every_s:
+        ckpt = checkpoint.Checkpointer(out, every, args.checkpoint_every_s,
+                                       resumed_from=resume.path if resume else None)
     try:
-        rec = sim.run()
+        rec = sim.run(recorder=rec, checkpoint=ckpt)
     except SimulationError as exc:
         print(f"mpsflow: simulation failed: {exc}", file=sys.stderr)
+        checkpoint.remove_all(out)  # a resume would only fail the same way
         return 3
     if not _write_out(rec.to_dataset(sim), out, args.out):
         return 1
+    checkpoint.remove_all(out)
+    if ckpt is not None and ckpt.count and not args.quiet:
+        print(f"[mpsflow] {ckpt.count} checkpoints written in {ckpt.seconds:.2f} s "
+              f"({ckpt.bytes / 1e6:.2f} MB each); removed", file=sys.stderr)
     st = sim.stats()
     if not args.quiet:
         print(f"[mpsflow] wrote {out}: {st['steps']} steps, {st['wall_time_s']:.1f} s, "
@@ -229,6 +251,17 @@ def make_parser():
                    help="numba threads (default 1: the paper's cases are too small to gain from "
                         "more; use 2+ for boxes of tens of thousands of particles)")
     s.add_argument("--quiet", action="store_true", help="no progress messages")
+    s.add_argument("--checkpoint-interval", type=float, default=None, metavar="DT",
+                   help="write a checkpoint beside --out every DT simulated seconds (a whole "
+                        "multiple of the output interval; the last two are kept, all removed "
+                        "when the run file is written)")
+    s.add_argument("--checkpoint-every-s", type=float, default=None, metavar="S",
+                   help="write a checkpoint at the first output S wall-clock seconds after the "
+                        "last one (or the start): a run shorter than S writes none")
+    s.add_argument("--resume", action="store_true",
+                   help="continue from the newest checkpoint of --out if there is one (its "
+                        "options must be the command's; t_end may be longer), else start at "
+                        "t = 0; the result is bitwise the uninterrupted run's")
     s.add_argument("--out", required=True, help="output .nc file (written atomically)")
     s.set_defaults(func=_cmd_simulate)
     a = sub.add_parser("analyse", help="compare one run file with the series solution: error "

@@ -407,36 +407,49 @@ class Simulation:
 
     # -- run --------------------------------------------------------------------------------------
     def run(self, t_end: float | None = None, output_interval: float | None = None,
-            max_steps: int | None = None):
-        """Advance to t_end, recording profiles every output_interval; returns a ProfileRecord."""
+            max_steps: int | None = None, recorder=None, checkpoint=None):
+        """Advance to t_end, recording profiles every output_interval; returns a ProfileRecorder.
+
+        ``recorder``: the profiles of a run restored from a checkpoint (``checkpoint.restore``),
+        which continues after its last output; ``checkpoint``: called as ``checkpoint(self,
+        rec, k, n_out)`` after output k is recorded (``checkpoint.Checkpointer``)."""
         from .profiles import ProfileRecorder
 
         prm = self.params
         t_end = prm.t_end if t_end is None else t_end
         interval = prm.output_interval if output_interval is None else output_interval
         n_out = int(round(t_end / interval))
+        self._checkpoint = checkpoint
         # the step's kernels compile or load in the initial record and the first step: one
         # process at a time (compile_lock.py); released after the first step, or on an error
         with contextlib.ExitStack() as first_step:
             first_step.enter_context(compile_lock())
-            rec = ProfileRecorder(self)
-            rec.record(self, ppe_mean=0.0, dt=0.0)
-            wall0 = _time.perf_counter()
+            rec = recorder
+            if rec is None:
+                rec = ProfileRecorder(self)
+                rec.record(self, ppe_mean=0.0, dt=0.0)
+            wall0 = self._wall0 = _time.perf_counter()
             self._first_step_end = None  # (wall clock, step count) after this run's first step
             self._advance(rec, t_end, interval, n_out, max_steps, wall0, first_step)
-        end = _time.perf_counter()
-        self.wall_time = end - wall0
         # the first step compiles or loads the step's kernels (and, on a cold cache, another
         # process may wait for it): the sustained rate and the phase times leave it out
-        w1, n1 = self._first_step_end or (end, self.step_count)
-        self.first_step_time = w1 - wall0
-        self.timed_steps = self.step_count - n1
+        self.wall_time, self.first_step_time, self.timed_steps = self._elapsed(
+            _time.perf_counter())
         return rec
 
+    def _elapsed(self, now):
+        """(wall time, first-step time, steps after the first) of the time loop up to ``now``,
+        the parts of a restored run before its checkpoint (``_elapsed_before``) included."""
+        w0, f0, s0 = getattr(self, "_elapsed_before", (0.0, 0.0, 0))
+        w1, n1 = self._first_step_end or (now, self.step_count)
+        return w0 + now - self._wall0, f0 + w1 - self._wall0, s0 + self.step_count - n1
+
     def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, first_step):
-        """run()'s loop over output intervals; closes ``first_step`` after the first step."""
+        """run()'s loop over output intervals (after the last one recorded in ``rec``); closes
+        ``first_step`` after the first step."""
         last_print = wall0
-        for k in range(1, n_out + 1):
+        k0, steps0 = len(rec.times) - 1, self.step_count
+        for k in range(k0 + 1, n_out + 1):
             dt, steps, nsub = self.choose_dt(interval)
             self.dt_used.append(dt)
             self.nsub_used.append(nsub)
@@ -464,19 +477,23 @@ class Simulation:
                 if self._first_step_end is None:
                     first_step.close()
                     self._first_step_end = (_time.perf_counter(), self.step_count)
-                    self.timers = dict.fromkeys(self.timers, 0.0)  # phases: the later steps
+                    # phases: the later steps (and those of a restored run before its checkpoint)
+                    self.timers = dict(getattr(self, "_timers_before", None)
+                                       or dict.fromkeys(self.timers, 0.0))
                 if max_steps is not None and self.step_count >= max_steps:
                     break
             self.time = t_target if max_steps is None else self.time
             t0 = _time.perf_counter()
             rec.record(self, ppe_mean=float(np.mean(self.ppe_iters[it0:])) if len(self.ppe_iters) > it0 else 0.0, dt=dt)
             self.timers["output"] += _time.perf_counter() - t0
+            if self._checkpoint is not None and max_steps is None:
+                self._checkpoint(self, rec, k, n_out)
             if max_steps is not None and self.step_count >= max_steps:
                 break
             now = _time.perf_counter()
             if self.progress and (now - last_print > 10.0 or k == n_out):
-                rate = self.step_count / (now - wall0)
-                left = (now - wall0) * (n_out - k) / k
+                rate = (self.step_count - steps0) / (now - wall0)
+                left = (now - wall0) * (n_out - k) / (k - k0)
                 print(f"[mpsflow] t = {self.time:.4g} / {t_end:g} s, step {self.step_count}, "
                       f"{rate:.0f} steps/s, about {left:.0f} s left", file=sys.stderr, flush=True)
                 last_print = now
