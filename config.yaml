@@ -71,3 +71,10 @@ ensemble:
   angles: [2, 5]
   spacings: [0.001, 0.0008, 0.0005, 0.0002]
   timing: {}
+
+# Checkpoints (docs/reliability.md, "Killed runs resume"): every simulation writes its state
+# beside its run file at the first output this many wall-clock seconds after the last checkpoint,
+# and a job that was killed continues from it when Snakemake runs it again (`--resume`); the run
+# file is bitwise the uninterrupted one's, and the checkpoints go when it is written.  Runs
+# shorter than this write none.  0: off.
+checkpoint_every_s: 60

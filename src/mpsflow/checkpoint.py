@@ -397,22 +397,23 @@ def restore(sim, ck: Checkpoint):
     return rec
 
 
-def check_flags(interval, every_s, output_interval) -> int | None:
-    """Validate ``--checkpoint-interval`` / ``--checkpoint-every-s`` (ConfigError); returns the
-    interval in outputs (None: off)."""
+def check_flags(interval, every_s, output_interval) -> tuple[int | None, float | None]:
+    """Validate ``--checkpoint-interval`` / ``--checkpoint-every-s`` (ConfigError; 0 = off):
+    returns (the interval in outputs, the wall-clock seconds), None where off."""
     import math
 
-    if every_s is not None and not (math.isfinite(every_s) and every_s > 0):
-        raise ConfigError(f"--checkpoint-every-s={every_s!r} must be a number of seconds > 0")
-    if interval is None:
-        return None
+    if every_s is not None and not (math.isfinite(every_s) and every_s >= 0):
+        raise ConfigError(f"--checkpoint-every-s={every_s!r} must be a number of seconds > 0 "
+                          f"(0: off)")
+    if not interval:  # None or 0
+        return None, every_s or None
     ratio = interval / output_interval if math.isfinite(interval) else math.nan
     if not (interval > 0 and abs(ratio - round(ratio)) <= 1e-6 * max(ratio, 1.0)
             and round(ratio) >= 1):
         raise ConfigError(
             f"--checkpoint-interval={interval!r} must be a positive whole multiple of "
-            f"output_interval={output_interval!r} (simulated seconds)")
-    return int(round(ratio))
+            f"output_interval={output_interval!r} (simulated seconds; 0: off)")
+    return int(round(ratio)), every_s or None
 
 
 __all__ = ["Checkpoint", "CheckpointError", "Checkpointer", "FORMAT_VERSION", "check_flags",

@@ -117,6 +117,10 @@ def _cmd_simulate(args):
     if args.threads < 1:
         raise ConfigError(f"--threads={args.threads!r} must be an integer >= 1")
     out = check_out(args.out)
+    from . import checkpoint
+
+    every, every_s = checkpoint.check_flags(args.checkpoint_interval, args.checkpoint_every_s,
+                                            params.output_interval)
     # libgomp (numba's 'omp' threading layer) spins idle threads by default; on a shared or
     # oversubscribed machine that makes 2-thread runs ~15x slower (docs/reliability.md).  Must be
     # set before the first parallel kernel loads the library; an explicit setting wins.
@@ -128,11 +132,8 @@ def _cmd_simulate(args):
             f"--threads={args.threads!r} must lie in [1, {numba.config.NUMBA_NUM_THREADS}] "
             f"(NUMBA_NUM_THREADS)")
     numba.set_num_threads(args.threads)
-    from . import checkpoint
     from .solver import Simulation, SimulationError
 
-    every = checkpoint.check_flags(args.checkpoint_interval, args.checkpoint_every_s,
-                                   params.output_interval)
     resume = checkpoint.find_resume(out, params, scheme) if args.resume else None
     sim = Simulation(params, scheme, progress=not args.quiet)
     rec = checkpoint.restore(sim, resume) if resume is not None else None
@@ -140,8 +141,8 @@ def _cmd_simulate(args):
         print(f"[mpsflow] resuming from {resume.path} (t = {resume.time:g} s, step "
               f"{sim.step_count})", file=sys.stderr)
     ckpt = None
-    if every or args.checkpoint_every_s:
-        ckpt = checkpoint.Checkpointer(out, every, args.checkpoint_every_s,
+    if every or every_s:
+        ckpt = checkpoint.Checkpointer(out, every, every_s,
                                        resumed_from=resume.path if resume else None)
     try:
         rec = sim.run(recorder=rec, checkpoint=ckpt)
@@ -154,7 +155,7 @@ def _cmd_simulate(args):
     checkpoint.remove_all(out)
     if ckpt is not None and ckpt.count and not args.quiet:
         print(f"[mpsflow] {ckpt.count} checkpoints written in {ckpt.seconds:.2f} s "
-              f"({ckpt.bytes / 1e6:.2f} MB each); removed", file=sys.stderr)
+              f"(the last {ckpt.bytes / 1e6:.2f} MB); all removed", file=sys.stderr)
     st = sim.stats()
     if not args.quiet:
         print(f"[mpsflow] wrote {out}: {st['steps']} steps, {st['wall_time_s']:.1f} s, "
@@ -254,10 +255,10 @@ def make_parser():
     s.add_argument("--checkpoint-interval", type=float, default=None, metavar="DT",
                    help="write a checkpoint beside --out every DT simulated seconds (a whole "
                         "multiple of the output interval; the last two are kept, all removed "
-                        "when the run file is written)")
+                        "when the run file is written; 0: off)")
     s.add_argument("--checkpoint-every-s", type=float, default=None, metavar="S",
                    help="write a checkpoint at the first output S wall-clock seconds after the "
-                        "last one (or the start): a run shorter than S writes none")
+                        "last one (or the start): a run shorter than S writes none; 0: off)")
     s.add_argument("--resume", action="store_true",
                    help="continue from the newest checkpoint of --out if there is one (its "
                         "options must be the command's; t_end may be longer), else start at "

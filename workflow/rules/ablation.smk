@@ -33,11 +33,13 @@ rule simulate_ablation:
             scheme_extra=config["ablation"]["variants"][w.variant],
             run_extra={"normal_gravity_scale": float(w.ngs)},
         ),
+        checkpoint_every_s=config["checkpoint_every_s"],
     shell:
         "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
         "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
         "--spacing {wildcards.spacing} --t-end {params.t_end} "
         "--output-interval {params.output_interval} {params.sets} "
+        "--checkpoint-every-s {params.checkpoint_every_s} --resume "
         "--threads {threads} --out {output} > {log} 2>&1"
 
 
@@ -141,11 +143,13 @@ rule simulate_ablation_dt:
                 "normal_gravity_scale": float(config["ablation"]["dt_study"]["normal_gravity_scale"])
             },
         ),
+        checkpoint_every_s=config["checkpoint_every_s"],
     shell:
         "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
         "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
         "--spacing {wildcards.spacing} --t-end {params.t_end} "
         "--output-interval {params.output_interval} {params.sets} "
+        "--checkpoint-every-s {params.checkpoint_every_s} --resume "
         "--threads {threads} --out {output} > {log} 2>&1"
 
 

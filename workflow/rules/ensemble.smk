@@ -32,11 +32,13 @@ rule simulate_ensemble:
                 "seed": int(w.seed),
             },
         ),
+        checkpoint_every_s=config["checkpoint_every_s"],
     shell:
         "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
         "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
         "--spacing {wildcards.spacing} --t-end {params.t_end} "
         "--output-interval {params.output_interval} {params.sets} "
+        "--checkpoint-every-s {params.checkpoint_every_s} --resume "
         "--threads {threads} --out {output} > {log} 2>&1"
 
 

@@ -209,6 +209,14 @@ properties:
         description: per-case override of the top-level timing block for the ensemble runs
         $ref: "#/$defs/timing_override"
         default: {}
+  checkpoint_every_s:
+    description: >
+      wall-clock seconds between a simulation's checkpoints (mpsflow simulate
+      --checkpoint-every-s; the rules pass --resume, so a killed job continues from its last
+      one); 0 = off
+    type: number
+    minimum: 0
+    default: 60
 $defs:
   timing:
     type: object
