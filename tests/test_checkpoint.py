@@ -268,6 +268,12 @@ def test_checkpointer_schedule_and_pruning(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.ckpt-0000001.npz"]
 
 
+def test_check_flags_zero_is_off():
+    assert checkpoint.check_flags(0.0, 0.0, 0.01) == (None, None)
+    assert checkpoint.check_flags(None, None, 0.01) == (None, None)
+    assert checkpoint.check_flags(0.5, 60.0, 0.01) == (50, 60.0)
+
+
 @pytest.mark.parametrize("flags, msg", [
     (["--checkpoint-interval", "0.015"], "--checkpoint-interval=0.015 must be a positive whole "
                                          "multiple of output_interval=0.01"),
@@ -276,12 +282,6 @@ def test_checkpointer_schedule_and_pruning(tmp_path):
     (["--checkpoint-every-s", "-1"], "--checkpoint-every-s=-1.0 must be a number of seconds > 0"),
     (["--checkpoint-every-s", "inf"], "--checkpoint-every-s=inf must be"),
 ])
-def test_check_flags_zero_is_off():
-    assert checkpoint.check_flags(0.0, 0.0, 0.01) == (None, None)
-    assert checkpoint.check_flags(None, None, 0.01) == (None, None)
-    assert checkpoint.check_flags(0.5, 60.0, 0.01) == (50, 60.0)
-
-
 def test_bad_checkpoint_flags_exit_2(tmp_path, capsys, flags, msg):
     out = tmp_path / "run.nc"
     rc = main(["simulate", "--case", "poiseuille", "--angle", "5", "--spacing", "0.001",
