@@ -136,12 +136,16 @@ def _amg_state(amg, arrays: dict, meta: dict):
                 arrays[f"{key}.data"] = m.data
                 attrs[name] = ["csr", list(m.shape)]
             elif val is None or isinstance(val, (bool, int, float, str, np.generic)):
-                attrs[name] = ["value", val.item() if isinstance(val, np.generic) else val]
+                attrs[name] = ["value", _plain(val)]
             else:
                 raise TypeError(f"checkpoint: AMG hierarchy attribute {name!r} of type "
                                 f"{type(val).__name__} has no checkpoint form")
         layout.append(attrs)
     meta["amg_hierarchies"] = layout
+
+
+def _plain(v):
+    return v.item() if isinstance(v, np.generic) else v
 
 
 def state(sim, rec, k: int) -> tuple[dict, dict]:
@@ -161,11 +165,11 @@ def state(sim, rec, k: int) -> tuple[dict, dict]:
         "numerics": FINGERPRINT,
         "config": config_of(sim.params, sim.scheme),
         "output_index": int(k),
-        "scalars": {name: getattr(sim, name) for name in SCALARS},
+        "scalars": {name: _plain(getattr(sim, name)) for name in SCALARS},
         "vgroups": {"cap": int(sim._vgroups_cap), "kept": bool(sim._vgroups[0].size > 0),
                     "parallel": bool(PARALLEL)},
-        "timers": dict(sim.timers),
-        "elapsed": list(sim._elapsed(_time.perf_counter())),
+        "timers": {name: float(t) for name, t in sim.timers.items()},
+        "elapsed": [_plain(v) for v in sim._elapsed(_time.perf_counter())],
         "created": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     _amg_state(sim._amg, arrays, meta)
