@@ -56,11 +56,13 @@ RUN_SECTIONS = ("physics", "timing", "scheme", "analysis")
 STUDY_SECTIONS = ("cases", "angles", "spacings") + RUN_SECTIONS
 
 # ---- the one simulate command of every simulate rule ------------------------------------------
+# (--resume: a job killed before it wrote its run file continues from its newest checkpoint)
 SIMULATE_SHELL = (
     "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
     "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
     "--spacing {wildcards.spacing} --t-end {params.t_end} "
     "--output-interval {params.output_interval} {params.sets} "
+    "--checkpoint-every-s {params.checkpoint_every_s} --resume "
     "--threads {threads} --out {output} > {log} 2>&1"
 )
 
@@ -79,7 +81,8 @@ def simulate_params(timing_block=None, scheme=None, run_extra=None):
         return study.merged_timing(config, w.case, timing_block)[key]
 
     return dict(t_end=lambda w: tm(w, "t_end"),
-                output_interval=lambda w: tm(w, "output_interval"), sets=sets)
+                output_interval=lambda w: tm(w, "output_interval"), sets=sets,
+                checkpoint_every_s=config["checkpoint_every_s"])
 
 
 def variant_scheme(block="ablation", extra=None):

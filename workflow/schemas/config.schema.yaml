@@ -284,6 +284,14 @@ properties:
         items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
         uniqueItems: true
         default: [0.001, 0.0005]
+  checkpoint_every_s:
+    description: >
+      wall-clock seconds between a simulation's checkpoints (mpsflow simulate
+      --checkpoint-every-s; the rules pass --resume, so a killed job continues from its last
+      one); 0 = off
+    type: number
+    minimum: 0
+    default: 60
 $defs:
   timing:
     type: object
