@@ -38,3 +38,19 @@ def lattice():
 @pytest.fixture
 def jittered():
     return Lattice(jitter=0.1)
+
+
+@pytest.fixture(scope="session")
+def snapshot_runs(tmp_path_factory):
+    """The 15 deg channel at 1 mm for 0.2 s (the particles re-sort by cell several times),
+    written by `mpsflow simulate` with particle snapshots every 0.02 s ('with') and without
+    ('without'): {name: path}."""
+    from mpsflow.cli import main
+
+    d = tmp_path_factory.mktemp("snapshots")
+    base = ["simulate", "--case", "poiseuille", "--angle", "15", "--spacing", "0.001",
+            "--t-end", "0.2", "--output-interval", "0.01", "--quiet"]
+    paths = {"with": d / "with.nc", "without": d / "without.nc"}
+    assert main(base + ["--snapshot-interval", "0.02", "--out", str(paths["with"])]) == 0
+    assert main(base + ["--out", str(paths["without"])]) == 0
+    return paths

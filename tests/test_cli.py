@@ -85,6 +85,13 @@ CASES = [
     ("out-under-a-file", ["--out", "{tmp}/afile/results/run.nc"],
      ["--out", "afile", "is a file, not a directory"]),
     ("out-missing", ["--out"], ["--out", "expected one argument"]),
+    ("snapshot-interval-not-multiple", ["--t-end", "0.1", "--snapshot-interval", "0.015"],
+     ["--snapshot-interval=0.015", "whole multiple", "--output-interval=0.01"]),
+    ("snapshot-interval-below-output", ["--t-end", "0.1", "--snapshot-interval", "0.005"],
+     ["--snapshot-interval=0.005", "whole multiple", "--output-interval=0.01"]),
+    ("snapshot-interval-zero", ["--snapshot-interval", "0"], ["--snapshot-interval=0.0", "> 0"]),
+    ("snapshot-interval-past-end", ["--t-end", "0.1", "--snapshot-interval", "0.2"],
+     ["--snapshot-interval=0.2", "longer than --t-end=0.1"]),
 ]
 
 
@@ -342,3 +349,48 @@ def test_a_failed_write_exits_1_and_leaves_no_file(short_run, tmp_path, capsys, 
                         str(tmp_path / "r.nc")]) == 1
     assert "could not write --out=" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+# ---- mpsflow plot / export: bad input (the pictures themselves: test_particle_plots.py) -------
+def _particle_cases(runs):
+    w, wo = str(runs["with"]), str(runs["without"])
+    return [
+        (["plot", w, "--field", "temperature", "--time", "0.1", "--out", "{tmp}/p.png"],
+         ["--field='temperature'", "not allowed", "pressure", "vx", "pnd"]),
+        (["plot", w, "--field", "pressure", "--time", "0.5", "--out", "{tmp}/p.png"],
+         ["--time=0.5", "outside", "0.02 to 0.2 s"]),
+        (["plot", w, "--field", "pressure", "--time", "-1", "--out", "{tmp}/p.png"],
+         ["--time=-1.0", "outside"]),
+        (["plot", wo, "--field", "pressure", "--time", "0.1", "--out", "{tmp}/p.png"],
+         [f"RUN={wo!r}", "no particle snapshots", "--snapshot-interval"]),
+        (["plot", wo, "--field", "pressure", "--animate", "{tmp}/a.gif"],
+         [f"RUN={wo!r}", "no particle snapshots"]),
+        (["export", wo, "--vtk", "{tmp}/vtk"], [f"RUN={wo!r}", "no particle snapshots"]),
+        (["plot", w, "--field", "pressure", "--out", "{tmp}/p.png"], ["--time", "required"]),
+        (["plot", w, "--field", "pressure", "--time", "0.1", "--out", "{tmp}/p.jpg"],
+         ["--out=", "p.jpg", ".png"]),
+        (["plot", w, "--field", "pressure", "--animate", "{tmp}/a.mp4"],
+         ["--animate=", "a.mp4", "ffmpeg", ".gif"]),
+        (["plot", w, "--field", "pressure", "--time", "0.1"], ["--out", "--animate"]),
+        (["plot", w, "--field", "pressure", "--animate", "{tmp}/a.gif", "--fps", "0"],
+         ["--fps=0.0", "(0, 100]"]),
+        (["export", w, "--vtk", "{tmp}/afile"], ["--vtk=", "afile", "existing file"]),
+        (["export", "{tmp}/missing.nc", "--vtk", "{tmp}/vtk"],
+         ["RUN=", "missing.nc", "existing .nc run file"]),
+    ]
+
+
+def test_plot_and_export_refuse_bad_input(snapshot_runs, tmp_path, capsys, monkeypatch):
+    """Each a one-line error naming the option, exit 2, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("a file\n")
+    for argv, expect in _particle_cases(snapshot_runs):
+        argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+        before = _snapshot(tmp_path)
+        rc, stdout, err = _run_inprocess(argv, capsys)
+        assert rc == 2, (argv, rc, err)
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("mpsflow: error:"), (argv, err)
+        for part in expect:
+            assert part in lines[0], (argv, part, lines[0])
+        assert _snapshot(tmp_path) == before, (argv, "something was written")

@@ -109,6 +109,7 @@ def _write_out(ds, out: Path, raw: str) -> bool:
 
 def _cmd_simulate(args):
     params, scheme = build_options(args)
+    _check_snapshot_interval(args, params)
     if args.threads < 1:
         raise ConfigError(f"--threads={args.threads!r} must be an integer >= 1")
     out = check_out(args.out)
@@ -126,12 +127,13 @@ def _cmd_simulate(args):
     from .solver import Simulation, SimulationError
 
     sim = Simulation(params, scheme, progress=not args.quiet)
+    _attach_snapshots(sim, args)
     try:
         rec = sim.run()
     except SimulationError as exc:
         print(f"mpsflow: simulation failed: {exc}", file=sys.stderr)
         return 3
-    if not _write_out(rec.to_dataset(sim), out, args.out):
+    if not _write_out(_with_snapshots(rec.to_dataset(sim), sim), out, args.out):
         return 1
     st = sim.stats()
     if not args.quiet:
@@ -209,6 +211,173 @@ def _cmd_options(args):
     return 0
 
 
+# ---- particle snapshots (snapshots.py), their pictures and ParaView export --------------------
+def _add_snapshot_argument(s):
+    s.add_argument("--snapshot-interval", type=float, default=None, metavar="DT",
+                   help="also store every particle's state every DT s in the run file (a "
+                        "multiple of the output interval; README 'Output contract')")
+
+
+def _check_snapshot_interval(args, params):
+    """--snapshot-interval: a whole multiple of the output interval, at most t_end."""
+    if args.snapshot_interval is None:
+        return
+    from .snapshots import check_interval
+
+    try:
+        check_interval(args.snapshot_interval, params.output_interval, params.t_end)
+    except ValueError as exc:
+        msg = str(exc)
+        for key in ("snapshot_interval", "output_interval", "t_end"):
+            msg = msg.replace(f"{key}=", f"--{key.replace('_', '-')}=")
+        raise ConfigError(msg) from None
+
+
+def _attach_snapshots(sim, args):
+    if args.snapshot_interval is not None:
+        from .snapshots import SnapshotRecorder
+
+        sim.snapshots = SnapshotRecorder(sim, args.snapshot_interval)
+
+
+def _with_snapshots(ds, sim):
+    return ds if sim.snapshots is None else sim.snapshots.add_to(ds)
+
+
+def _check_new_file(raw: str, option: str, suffixes) -> Path:
+    """An output file option (``--out F.png``, ``--animate A.gif``) before any work: the
+    suffix, not a directory, a writable (or creatable) directory; creates nothing."""
+    out = Path(raw)
+    if out.suffix.lower() not in suffixes:
+        raise ConfigError(f"{option}={raw!r} must name a {' or '.join(suffixes)} file")
+    _check_writable_place(out, raw, option)
+    return out
+
+
+def _check_writable_place(out: Path, raw: str, option: str):
+    try:
+        if out.exists() and (out.is_dir() != (option == "--vtk")):
+            what = "an existing directory" if out.is_dir() else "an existing file"
+            raise ConfigError(f"{option}={raw!r} is {what}; it must name "
+                              f"{'a directory' if option == '--vtk' else 'a file'}")
+        anc = out.absolute() if option == "--vtk" else out.absolute().parent
+        while not anc.exists():
+            anc = anc.parent
+        if not anc.is_dir():
+            raise ConfigError(f"{option}={raw!r}: {str(anc)!r} is a file, not a directory")
+        fd, probe = tempfile.mkstemp(prefix=".mpsflow-probe-", dir=anc)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ConfigError(f"{option}={raw!r}: cannot write there ({exc.strerror or exc}); "
+                          f"choose a path in a writable directory") from None
+
+
+def _open_snapshots(raw: str):
+    """RUN: an existing run file with particle snapshots (snapshots.load_snapshots)."""
+    import xarray as xr
+
+    from .snapshots import SnapshotsMissing, load_snapshots
+
+    path = Path(raw)
+    if path.suffix != ".nc" or not path.is_file():
+        raise ConfigError(f"RUN={raw!r} must be an existing .nc run file (mpsflow simulate "
+                          f"--out ... --snapshot-interval DT)")
+    try:
+        run = xr.load_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"RUN={raw!r} cannot be read as netCDF ({exc})") from None
+    try:
+        load_snapshots(run)
+    except SnapshotsMissing as exc:
+        raise ConfigError(f"RUN={raw!r}: {exc}") from None
+    return run
+
+
+def _cmd_plot(args):
+    """One snapshot as a PNG (--time, --out) or every snapshot as a GIF (--animate)."""
+    from .particle_plots import FIELDS
+
+    if args.field not in FIELDS:
+        raise ConfigError(f"--field={args.field!r} is not allowed; choose one of {list(FIELDS)}")
+    if (args.out is None) == (args.animate is None):
+        raise ConfigError("give either --out F.png (one snapshot, with --time) or --animate "
+                          "OUT.gif (every snapshot)")
+    if args.animate is not None:
+        if Path(args.animate).suffix.lower() == ".mp4":
+            raise ConfigError(f"--animate={args.animate!r}: MP4 needs an ffmpeg encoder, which "
+                              f"is not a dependency; write a .gif (pillow) or open the VTUs of "
+                              f"`mpsflow export --vtk` in ParaView")
+        if args.time is not None:
+            raise ConfigError(f"--time={args.time!r} draws one snapshot (with --out); "
+                              f"--animate draws all of them")
+        if not (args.fps > 0 and args.fps <= 100):
+            raise ConfigError(f"--fps={args.fps!r} must lie in (0, 100] frames per second")
+        target = _check_new_file(args.animate, "--animate", (".gif",))
+    else:
+        if args.time is None:
+            raise ConfigError("--time T (s) is required with --out: the snapshot to draw")
+        target = _check_new_file(args.out, "--out", (".png",))
+    run = _open_snapshots(args.run)
+    from .particle_plots import animate, plot_snapshot
+    from .snapshots import snapshot_index
+
+    if args.animate is not None:
+        print(animate(run, args.field, target, fps=args.fps, progress=not args.quiet))
+        return 0
+    try:
+        i = snapshot_index(run, args.time)
+    except ValueError as exc:
+        raise ConfigError(f"--{exc}") from None
+    t = float(run["snapshot_time"].values[i])
+    if abs(t - args.time) > 1e-9 * max(1.0, abs(t)) and not args.quiet:
+        print(f"[mpsflow] drawing the snapshot at t = {t:g} s, the nearest to --time="
+              f"{args.time:g}", file=sys.stderr)
+    print(plot_snapshot(run, args.field, t, target))
+    return 0
+
+
+def _cmd_export(args):
+    """The snapshots of a run as VTU files + a PVD time series (paraview.export_vtk)."""
+    out = Path(args.vtk)
+    _check_writable_place(out, args.vtk, "--vtk")
+    run = _open_snapshots(args.run)
+    from .paraview import export_vtk
+
+    pvd = export_vtk(run, out, stem=Path(args.run).stem)
+    print(f"{pvd} ({run.sizes['snapshot_time']} snapshots)")
+    return 0
+
+
+#: the fields of ``particle_plots.FIELDS`` (not imported here: it loads matplotlib)
+PLOT_FIELDS = ("pressure", "speed", "vx", "pnd", "pressure_deviation", "vx_ratio")
+
+
+def _add_particle_commands(sub, error):
+    pl = sub.add_parser("plot", help="draw the particles of a run's snapshots coloured by a "
+                                     "field (PNG), or animate them (GIF)")
+    pl.error = error
+    pl.add_argument("run", metavar="RUN", help="a run file with particle snapshots "
+                                               "(`mpsflow simulate ... --snapshot-interval DT`)")
+    pl.add_argument("--field", required=True,
+                    help=f"colour of the fluid particles: {', '.join(PLOT_FIELDS)} (units on "
+                         f"the colour bar)")
+    pl.add_argument("--time", type=float, default=None,
+                    help="time of the snapshot to draw (s; the nearest snapshot within the run)")
+    pl.add_argument("--out", default=None, help="PNG file to write (with --time)")
+    pl.add_argument("--animate", default=None, metavar="OUT.gif",
+                    help="write a GIF of every snapshot instead")
+    pl.add_argument("--fps", type=float, default=10.0, help="frames per second of --animate")
+    pl.add_argument("--quiet", action="store_true", help="no progress messages")
+    pl.set_defaults(func=_cmd_plot)
+    ex = sub.add_parser("export", help="write a run's snapshots for ParaView (VTU + PVD)")
+    ex.error = error
+    ex.add_argument("run", metavar="RUN", help="a run file with particle snapshots")
+    ex.add_argument("--vtk", required=True, metavar="DIR",
+                    help="directory for RUN-stem_NNNNN.vtu and RUN-stem.pvd (open the PVD)")
+    ex.set_defaults(func=_cmd_export)
+
+
 def make_parser():
     p = _Parser(prog="mpsflow", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -230,6 +399,7 @@ def make_parser():
                         "more; use 2+ for boxes of tens of thousands of particles)")
     s.add_argument("--quiet", action="store_true", help="no progress messages")
     s.add_argument("--out", required=True, help="output .nc file (written atomically)")
+    _add_snapshot_argument(s)
     s.set_defaults(func=_cmd_simulate)
     a = sub.add_parser("analyse", help="compare one run file with the series solution: error "
                                        "and fitted delta-nu (paper Figs. 5, 6, 9, 10)")
@@ -250,6 +420,7 @@ def make_parser():
     a.set_defaults(func=_cmd_analyse)
     o = sub.add_parser("options", help="list every run and scheme option with its default")
     o.set_defaults(func=_cmd_options)
+    _add_particle_commands(sub, p.error)
     return p
 
 

@@ -145,6 +145,7 @@ class Simulation:
         self._snap = {k: np.empty_like(getattr(self, k))  # step(): the state before a step
                       for k in ("x", "y", "u", "v", "p", "surface")}
         self.timers["neighbours"] = 0.0  # the first build also loads the compiled code
+        self.snapshots = None  # a snapshots.SnapshotRecorder, attached before run()
 
     # -- neighbour list -------------------------------------------------------------------------
     def _rebuild(self, resort=False):
@@ -470,6 +471,8 @@ class Simulation:
             self.time = t_target if max_steps is None else self.time
             t0 = _time.perf_counter()
             rec.record(self, ppe_mean=float(np.mean(self.ppe_iters[it0:])) if len(self.ppe_iters) > it0 else 0.0, dt=dt)
+            if self.snapshots is not None:
+                self.snapshots.on_output(self)
             self.timers["output"] += _time.perf_counter() - t0
             if max_steps is not None and self.step_count >= max_steps:
                 break

@@ -17,6 +17,7 @@ dependencies:
   - matplotlib>=3.8
   - pyyaml>=6
   - jsonschema>=4
+  - meshio>=5.3
   - pip
   - pip:
       - -e ../..
