@@ -3,9 +3,10 @@
 Each VTU (written by meshio) holds the particles as vertex cells, in id order, with the point
 fields ``velocity`` and ``pressure_acceleration`` (3-vectors, z = 0: ParaView's glyphs and
 streamlines take them as they are), ``pressure``, ``pnd``, ``pnd_over_n0``, ``free_surface``,
-``kind`` (0 fluid, 1 wall, 2 dummy) and ``id``, and the field data ``TimeValue`` (s).  The PVD is
-VTK's collection index (``<DataSet timestep=... file=...>`` per snapshot, a few lines of XML
-that meshio does not write), the file to open in ParaView.
+``kind`` (0 fluid, 1 wall, 2 dummy) and ``id``.  The times are in the PVD, VTK's collection
+index (``<DataSet timestep=... file=...>`` per snapshot, a few lines of XML that meshio does not
+write; meshio's VTU writer leaves out field data, so a VTU holds no time of its own): the file to
+open in ParaView.
 """
 from __future__ import annotations
 
@@ -40,9 +41,7 @@ def snapshot_mesh(ds: xr.Dataset, i: int) -> meshio.Mesh:
         "kind": ds["particle_kind"].values.astype(np.int8),
         "id": ds["particle"].values.astype(np.int64),
     }
-    t = float(ds["snapshot_time"].values[i])
-    return meshio.Mesh(points, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data,
-                       field_data={"TimeValue": np.array([t])})
+    return meshio.Mesh(points, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
 
 
 def pvd_text(entries) -> str:
@@ -71,7 +70,10 @@ def export_vtk(run: xr.Dataset, directory, stem: str = "particles") -> Path:
     Raises ``snapshots.SnapshotsMissing`` for a run without snapshots."""
     ds = load_snapshots(run)
     directory = Path(directory)
-    created = not directory.exists()
+    created = directory  # the outermost directory this call creates (None: it exists)
+    while not created.parent.exists():
+        created = created.parent
+    created = None if directory.exists() else created
     directory.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{stem}.", suffix=".tmp", dir=directory))
     try:
@@ -89,8 +91,8 @@ def export_vtk(run: xr.Dataset, directory, stem: str = "particles") -> Path:
             os.replace(stage / name, directory / name)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
-        if created:
-            shutil.rmtree(directory, ignore_errors=True)
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
         raise
     shutil.rmtree(stage, ignore_errors=True)
     return directory / f"{stem}.pvd"
