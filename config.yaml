@@ -71,3 +71,18 @@ ensemble:
   angles: [2, 5]
   spacings: [0.001, 0.0008, 0.0005, 0.0002]
   timing: {}
+
+# Particle pictures of the damping (issue 26): `snakemake -j2 particles` -> one run per preset
+# with particle snapshots, results/figures/particles_*.png, results/tables/particles_row_force.csv
+# (docs/damping.md §5).  The main sweep, ablation and ensemble runs keep no snapshots.
+particles:
+  presets: [paper, consistent]   # `mpsflow simulate --preset`, side by side (`scheme` on top)
+  case: poiseuille
+  angle: 2
+  spacing: 0.001
+  t_end: 2.0
+  output_interval: 0.01
+  snapshot_interval: 0.01        # s, a multiple of output_interval
+  times: [0.1, 0.5, 1.0, 2.0]    # snapshots drawn side by side
+  rows: [1, 6]                   # fluid layers j (y = j l0) of the row-force history: next to the wall, centre
+  force_window_start: 1.0        # the table averages the row force over t >= this (s)

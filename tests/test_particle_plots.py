@@ -118,14 +118,17 @@ def test_damping_figures_and_table(run, captured):
     panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
     assert len(panels) == 4
     assert panels[0].collections[2].norm.vmin == -5.0
-    particle_plots.plot_row_force(runs, 1, "unused.png")
+    particle_plots.plot_row_force(runs, [1, 5], "unused.png")
     ax = captured[1].axes[0]
     a = row_mean_ax_pressure(run, 1)
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), a)
-    assert ax.lines[1].get_ydata()[0] == pytest.approx(run.attrs["F_x"])
-    tab = particle_plots.row_force_table(runs, 1, t_from=0.1)
+    np.testing.assert_array_equal(ax.lines[1].get_ydata(), row_mean_ax_pressure(run, 5))
+    assert ax.lines[2].get_ydata()[0] == pytest.approx(run.attrs["F_x"])
+    tab = particle_plots.row_force_table(runs, [1, 5], t_from=0.1)
+    assert tab["run"].tolist() == ["paper", "paper", "other", "other"]
+    assert tab["row"].tolist() == [1, 5, 1, 5]
     late = a[run["snapshot_time"].values >= 0.1 - 1e-12]
-    assert tab["snapshots"].tolist() == [6, 6]
+    assert tab["snapshots"].tolist() == [6, 6, 6, 6]
     assert tab["mean"].iloc[0] == pytest.approx(late.mean())
     assert tab["rms_over_F_x"].iloc[0] == pytest.approx(np.sqrt((late ** 2).mean())
                                                         / run.attrs["F_x"])

@@ -257,46 +257,50 @@ def plot_damping_field(runs: dict[str, xr.Dataset], field: str, times, path,
     return _save_png(fig, path)
 
 
-def row_force_table(runs: dict[str, xr.Dataset], row: int, t_from: float = 0.0) -> pd.DataFrame:
-    """Per run: the layer's mean pressure x-acceleration over the snapshots with t >= t_from,
-    its RMS and extremes, against the body force F_x (m/s2)."""
+def row_force_table(runs: dict[str, xr.Dataset], rows, t_from: float = 0.0) -> pd.DataFrame:
+    """Per run and layer: the layer's mean pressure x-acceleration over the snapshots with
+    t >= t_from, its RMS and extremes, against the body force F_x (m/s2)."""
     out = []
     for name, ds in runs.items():
         t = ds["snapshot_time"].values
-        a = row_mean_ax_pressure(ds, row)[t >= t_from - 1e-12]
         fx = float(ds.attrs["F_x"])
-        out.append(dict(run=name, row=row, y_nominal_m=row * float(ds.attrs["spacing"]),
-                        t_from_s=t_from, snapshots=int(np.isfinite(a).sum()), F_x=fx,
-                        mean=float(np.nanmean(a)), rms=float(np.sqrt(np.nanmean(a * a))),
-                        min=float(np.nanmin(a)), max=float(np.nanmax(a)),
-                        rms_over_F_x=float(np.sqrt(np.nanmean(a * a)) / fx)))
+        for row in np.atleast_1d(rows):
+            a = row_mean_ax_pressure(ds, int(row))[t >= t_from - 1e-12]
+            rms = float(np.sqrt(np.nanmean(a * a)))
+            out.append(dict(run=name, row=int(row), y_nominal_m=int(row) * float(ds.attrs["spacing"]),
+                            t_from_s=t_from, snapshots=int(np.isfinite(a).sum()), F_x=fx,
+                            mean=float(np.nanmean(a)), rms=rms, min=float(np.nanmin(a)),
+                            max=float(np.nanmax(a)), mean_over_F_x=float(np.nanmean(a)) / fx,
+                            rms_over_F_x=rms / fx))
     return pd.DataFrame(out)
 
 
-def plot_row_force(runs: dict[str, xr.Dataset], row: int, path) -> Path:
-    """The fluid layer ``row``'s mean x-force per unit mass from the pressure gradient against
-    time, one line per run, with the body force F_x = g sin(theta) (the drive) marked."""
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8.0, 2.6 * len(runs)), sharex=True,
-                             squeeze=False, constrained_layout=True)
+def plot_row_force(runs: dict[str, xr.Dataset], rows, path) -> Path:
+    """The mean x-force per unit mass from the pressure gradient on each fluid layer of
+    ``rows`` against time, one panel per run (one y scale), with the body force
+    F_x = g sin(theta), the drive, marked."""
+    rows = [int(r) for r in np.atleast_1d(rows)]
+    fig, axes = plt.subplots(len(runs), 1, figsize=(9.0, 2.7 * len(runs)), sharex=True,
+                             sharey=True, squeeze=False, constrained_layout=True)
     for ax, (name, ds) in zip(axes[:, 0], runs.items()):
         t = ds["snapshot_time"].values
-        a = row_mean_ax_pressure(ds, row)
         fx = float(ds.attrs["F_x"])
-        ax.plot(t, a, "-", lw=0.8, color="C0",
-                label=f"layer {row} (y = {1e3 * row * float(ds.attrs['spacing']):g} mm): "
-                      f"mean {np.nanmean(a):+.3g}, rms {math.sqrt(np.nanmean(a * a)):.3g} m/s2")
+        for k, row in enumerate(rows):
+            a = row_mean_ax_pressure(ds, row)
+            ax.plot(t, a, "-", lw=0.9, color=f"C{k}",
+                    label=f"layer {row} (y = {1e3 * row * float(ds.attrs['spacing']):g} mm): "
+                          f"mean {np.nanmean(a):+.3g}, rms {math.sqrt(np.nanmean(a * a)):.3g}")
         for s in (1, -1):
             ax.axhline(s * fx, color="k", ls="--", lw=0.9,
-                       label=f"+- body force g sin(theta) = {fx:.3g} m/s2" if s > 0 else None)
+                       label=f"+- g sin(theta) = {fx:.3g} (the drive)" if s > 0 else None)
         ax.axhline(0.0, color="0.6", lw=0.5)
         ax.set_ylabel("-(1/rho) <dP/dx> (m/s2)")
         ax.set_title(name, fontsize=9)
-        ax.legend(fontsize=7, loc="upper right")
-        top = np.nanmax(np.abs(a)) if np.isfinite(a).any() else fx
-        ax.set_ylim(-1.15 * max(top, fx), 1.15 * max(top, fx))
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  title="m/s2", title_fontsize=7)
     axes[-1, 0].set_xlabel("t (s)")
     a = next(iter(runs.values())).attrs
     fig.suptitle(f"{a.get('case')}, {float(a['angle']):g} deg, l0 = "
-                 f"{1e3 * float(a['spacing']):g} mm: mean x-force of the pressure gradient on one "
+                 f"{1e3 * float(a['spacing']):g} mm: mean x-force of the pressure gradient on a "
                  f"fluid layer (the washboard in the run)", fontsize=9)
     return _save_png(fig, path)

@@ -209,6 +209,48 @@ properties:
         description: per-case override of the top-level timing block for the ensemble runs
         $ref: "#/$defs/timing_override"
         default: {}
+  particles:
+    description: >
+      particle pictures of the damping (issue 26), target `snakemake -j2 particles`: one run
+      per scheme preset with particle snapshots, drawn side by side (docs/damping.md §5)
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      presets:
+        description: scheme presets (mpsflow simulate --preset), one run each
+        type: array
+        items: {type: string, enum: [paper, consistent]}
+        uniqueItems: true
+        minItems: 1
+        default: [paper, consistent]
+      case: {type: string, enum: [poiseuille, falling_film], default: poiseuille}
+      angle: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 90, default: 2}
+      spacing: {type: number, exclusiveMinimum: 0, maximum: 0.01, default: 0.001}
+      t_end: {description: simulated time (s), type: number, exclusiveMinimum: 0, default: 2.0}
+      output_interval: {description: profile interval (s), type: number, exclusiveMinimum: 0, default: 0.01}
+      snapshot_interval:
+        description: particle snapshot interval (s), a multiple of output_interval
+        type: number
+        exclusiveMinimum: 0
+        default: 0.01
+      times:
+        description: snapshot times drawn in the particle figures (s)
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 1
+        default: [0.1, 0.5, 1.0, 2.0]
+      rows:
+        description: fluid layers j (y = j l0) of the row-force history
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        default: [1, 6]
+      force_window_start:
+        description: start of the window over which the row-force table averages (s)
+        type: number
+        minimum: 0
+        default: 1.0
 $defs:
   timing:
     type: object
