@@ -1,5 +1,7 @@
 """Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``,
-then ``mpsflow analyse run.nc`` (its error and delta-nu against the series solution).
+then ``mpsflow analyse run.nc`` (its error and delta-nu against the series solution); with
+``--snapshot-interval DT`` the run file also holds particle snapshots, which ``mpsflow plot`` draws
+and ``mpsflow export --vtk`` writes for ParaView.
 
 User errors (bad option, unknown key, impossible value, an --out that cannot be written) exit with
 status 2 and one message that names the key, the value and what is allowed, before any compute and

@@ -18,6 +18,7 @@ dependencies:
   - pyyaml>=6
   - jsonschema>=4
   - meshio>=5.3
+  - pillow>=10
   - pip
   - pip:
       - -e ../..
