@@ -15,7 +15,9 @@ particle_free_surface, particle_ax_pressure, particle_ay_pressure (snapshot_time
 zlib-compressed.  The snapshot at t holds the state at the end of the step that ends at t: r, u
 and P of that step's end; PND, free-surface flag and the gradient were evaluated at the step's
 provisional positions r* (before the correction moved the particles by (dt^2/rho) <grad P>).
-``load_snapshots`` reads them back, ``SnapshotsMissing`` says a file has none.
+The snapshots stay in memory until the run file is written (65 bytes a particle and snapshot;
+in the file, compressed, about half of that).  ``load_snapshots`` reads them back,
+``SnapshotsMissing`` says a file has none.
 """
 from __future__ import annotations
 
