@@ -96,3 +96,18 @@ L_study:
 # file is bitwise the uninterrupted one's, and the checkpoints go when it is written.  Runs
 # shorter than this write none.  0: off.
 checkpoint_every_s: 60
+
+# Particle pictures of the damping: `snakemake -j2 particles` -> one run per preset
+# with particle snapshots, results/figures/particles_*.png, results/tables/particles_row_force.csv
+# (docs/damping.md §5).  The main sweep, ablation and ensemble runs keep no snapshots.
+particles:
+  presets: [paper, consistent]   # `mpsflow simulate --preset`, side by side (`scheme` on top)
+  case: poiseuille
+  angle: 2
+  spacing: 0.001
+  t_end: 2.0
+  output_interval: 0.01
+  snapshot_interval: 0.01        # s, a multiple of output_interval
+  times: [0.1, 0.5, 1.0, 2.0]    # snapshots drawn side by side
+  rows: [1, 6]                   # fluid layers j (y = j l0) of the row-force history: next to the wall, centre
+  force_window_start: 1.0        # the table averages the row force over t >= this (s)

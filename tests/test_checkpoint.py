@@ -33,6 +33,9 @@ RUNS = {  # id -> (arguments of mpsflow simulate)
     # above 2 * max_coarse unknowns: the AMG hierarchies, their reuse and their setups
     "amg-0.8mm": ["--case", "falling_film", "--angle", "5", "--spacing", "0.0008",
                   "--set", "ppe_solver=amg"],
+    # particle snapshots (snapshots.py): those taken before the checkpoint come back with it
+    "snapshots-1mm": ["--case", "poiseuille", "--angle", "2", "--spacing", "0.001",
+                      "--snapshot-interval", "0.03"],
 }
 
 
@@ -155,6 +158,19 @@ def test_resume_with_changed_option_is_refused(killed_paper, tmp_path, capsys):
     assert "relaxation=0.2 (command: 0.3)" in err and "output_interval=0.01 (command: 0.02)" in err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert checkpoint.paths(out) == before and not out.exists()
+
+
+def test_resume_with_another_snapshot_interval_is_refused(tmp_path, tmp_path_factory, capsys):
+    args, _, ckdir = _killed_run("snapshots-1mm", tmp_path_factory)
+    out = _copy(ckdir, tmp_path / "a")
+    before = checkpoint.paths(out)
+    plain = [a for a in args if a not in ("--snapshot-interval", "0.03")]
+    for extra in (["--snapshot-interval", "0.06"], []):
+        rc = main(["simulate", *plain, *extra, "--t-end", T_END, "--out", str(out), "--quiet",
+                   "--resume"])
+        err = capsys.readouterr().err
+        assert rc == 2 and "--snapshot-interval=" in err and "differs from the checkpoint" in err
+        assert checkpoint.paths(out) == before and not out.exists()
 
 
 def test_resume_past_t_end_is_refused_and_a_longer_t_end_continues(killed_paper, tmp_path,

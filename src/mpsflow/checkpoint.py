@@ -173,6 +173,14 @@ def state(sim, rec, k: int) -> tuple[dict, dict]:
         "created": _time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     _amg_state(sim._amg, arrays, meta)
+    snaps = getattr(sim, "snapshots", None)
+    meta["snapshot_interval"] = None if snaps is None else snaps.interval
+    if snaps is not None:  # the particle snapshots taken so far (snapshots.py)
+        arrays["snap.times"] = np.asarray(snaps.times, dtype=float)
+        n = sim.x.size
+        for name, vals in snaps.data.items():
+            arrays[f"snap.{name}"] = np.asarray(vals, dtype=float).reshape(-1, n)
+        arrays["snap.surface"] = np.asarray(snaps.surface, dtype=np.int8).reshape(-1, n)
     return meta, arrays
 
 
@@ -359,6 +367,17 @@ def restore(sim, ck: Checkpoint):
 
     meta, arrays = ck.meta, ck.arrays
     n = sim.x.size
+    snaps = getattr(sim, "snapshots", None)
+    want = None if snaps is None else snaps.interval
+    if meta.get("snapshot_interval") != want:
+        raise ConfigError(
+            f"--snapshot-interval={want!r} differs from the checkpoint's "
+            f"({meta.get('snapshot_interval')!r}, {ck.path.name}): resume with the same "
+            f"--snapshot-interval, or remove the checkpoints to start from t = 0")
+    if snaps is not None:
+        snaps.times = arrays["snap.times"].tolist()
+        snaps.data = {name: list(arrays[f"snap.{name}"]) for name in snaps.data}
+        snaps.surface = list(arrays["snap.surface"])
     for name in PARTICLE_ARRAYS:  # in place: whatever holds these arrays sees the new state
         a, cur = arrays[name], getattr(sim, name)
         if a.shape != (n,) or a.dtype != cur.dtype:

@@ -17,6 +17,8 @@ dependencies:
   - matplotlib>=3.8
   - pyyaml>=6
   - jsonschema>=4
+  - meshio>=5.3
+  - pillow>=10
   - pip
   - pip:
       - -e ../..
