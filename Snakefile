@@ -23,6 +23,7 @@ rule all:
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/analyse.smk"
 include: "workflow/rules/collect.smk"
+include: "workflow/rules/mechanism.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/ablation.smk"
 include: "workflow/rules/ensemble.smk"

@@ -247,6 +247,48 @@ def _run_problems(cfg):
     return out
 
 
+def _particles_problems(cfg):
+    """The particles block: its run, snapshot times and layers."""
+    from .scheme import PRESETS
+    from .snapshots import check_interval
+
+    p = cfg.get("particles")
+    if not p:
+        return []
+    problems = []
+    opts = run_options(cfg, p["case"], p["angle"], p["spacing"],
+                       {"t_end": p["t_end"], "output_interval": p["output_interval"]})
+    try:
+        params = RunParams.from_dict(opts)
+        steps = params.t_end / params.output_interval
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            problems.append(f"config key 'particles.t_end': {p['t_end']} is not a multiple of "
+                            f"particles.output_interval={p['output_interval']}")
+        check_interval(p["snapshot_interval"], params.output_interval, params.t_end)
+    except ConfigError as err:
+        problems.append(f"config key 'particles': {err}")
+    except ValueError as err:
+        problems.append(f"config key 'particles.snapshot_interval': {err}")
+    for preset in p["presets"]:
+        try:
+            Scheme.from_dict({**PRESETS[preset], **cfg["scheme"]})
+        except ConfigError as err:
+            problems.append(f"config key 'particles.presets' ({preset}) with 'scheme': {err}")
+    dt = p["snapshot_interval"]
+    for t in p["times"]:
+        k = t / dt
+        if t > p["t_end"] * (1 + 1e-12) or abs(k - round(k)) > 1e-6 * max(k, 1.0):
+            problems.append(f"config key 'particles.times': {t} is not a snapshot time (a "
+                            f"multiple of particles.snapshot_interval={dt} up to t_end="
+                            f"{p['t_end']})")
+    n_layers = round(cfg["physics"]["L"] / p["spacing"]) - (p["case"] == "poiseuille")
+    for row in p["rows"]:
+        if not 1 <= row <= n_layers:
+            problems.append(f"config key 'particles.rows': {row} is not a fluid layer (1 .. "
+                            f"{n_layers} at spacing {p['spacing']})")
+    return problems
+
+
 def config_problems(cfg) -> list[str]:
     """Every cross-check of a configuration (after the schema filled its defaults), each
     naming its config key; an empty list when the configuration can run."""
@@ -263,4 +305,5 @@ def config_problems(cfg) -> list[str]:
     problems += _names_problems(cfg, cfg["L_study"]["variants"], "L_study.variants")
     if not problems:  # the runs are built only from options that passed the checks above
         problems += _run_problems(cfg)
+    problems += _particles_problems(cfg)
     return list(dict.fromkeys(problems))

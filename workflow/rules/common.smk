@@ -9,7 +9,8 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from mpsflow import study
-from mpsflow.scheme import CASES, Scheme
+from mpsflow.mechanism import TABLES as MECHANISM_TABLES
+from mpsflow.scheme import CASES, PRESETS, Scheme
 from mpsflow.plots import FIGURES
 from mpsflow.study import fmt
 from mpsflow.tables import ABLATION_TABLE_VARS, TABLE_FILES
@@ -61,15 +62,17 @@ SIMULATE_SHELL = (
     "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
     "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
     "--spacing {wildcards.spacing} --t-end {params.t_end} "
-    "--output-interval {params.output_interval} {params.sets} "
+    "--output-interval {params.output_interval} {params.sets} {params.extra}"
     "--checkpoint-every-s {params.checkpoint_every_s} --resume "
     "--threads {threads} --out {output} > {log} 2>&1"
 )
 
 
-def simulate_params(timing_block=None, scheme=None, run_extra=None):
+def simulate_params(timing_block=None, scheme=None, run_extra=None, extra=None, timing=None):
     """The params of a simulate rule: its case's (merged) timing and the ``--set`` options.
-    ``scheme(w)`` gives the Scheme options, ``run_extra(w)`` RunParams options over physics."""
+    ``scheme(w)`` gives the Scheme options, ``run_extra(w)`` RunParams options over physics,
+    ``extra(w)`` more flags of ``mpsflow simulate``; ``timing`` (t_end, output_interval) replaces
+    the case's timing."""
 
     def sets(w):
         opts = {k: config["physics"][k] for k in study.PHYSICS_KEYS}
@@ -78,10 +81,11 @@ def simulate_params(timing_block=None, scheme=None, run_extra=None):
         return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(opts.items()))
 
     def tm(w, key):
-        return study.merged_timing(config, w.case, timing_block)[key]
+        return (timing or study.merged_timing(config, w.case, timing_block))[key]
 
     return dict(t_end=lambda w: tm(w, "t_end"),
                 output_interval=lambda w: tm(w, "output_interval"), sets=sets,
+                extra=lambda w: f"{extra(w)} " if extra else "",
                 checkpoint_every_s=config["checkpoint_every_s"])
 
 
@@ -123,11 +127,12 @@ def figure_paths(cfg):
 
 
 TABLES = [f"results/tables/{v}.csv" for v in TABLE_FILES]
+MECHANISM_FILES = [f"results/tables/mechanism_{name}.csv" for name in MECHANISM_TABLES]
 ABLATION_TABLES = tuple(ABLATION_TABLE_VARS) + ("convergence_order",)
 
 
 def all_targets():
-    return (["results/summary.nc", "results/tables/claims.csv"] + TABLES
+    return (["results/summary.nc", "results/tables/claims.csv"] + TABLES + MECHANISM_FILES
             + figure_paths(config))
 
 
@@ -250,7 +255,7 @@ def L_outputs():
 # ---- reference ---------------------------------------------------------------------------------
 def reference_tables():
     """{path relative to results/tables: file} of every table the configuration makes."""
-    files = TABLES + ["results/tables/claims.csv"]
+    files = TABLES + MECHANISM_FILES + ["results/tables/claims.csv"]
     files += [p for p in ablation_outputs() if p.startswith("results/tables/")]
     files += [p for p in ensemble_outputs() if p.startswith("results/tables/")]
     files += [p for p in scheme_outputs() if p.startswith("results/tables/")]
@@ -266,3 +271,19 @@ def reference_summaries():
             out[name] = path
     out.update({f"schemes/{v}": f"results/schemes/{v}/summary.nc" for v in config["scheme_studies"]})
     return out
+
+
+# ---- particles -------------------------------------------------------------------------------
+PARTICLE_FIGURES = ("pressure_deviation", "velocity_ratio", "row_force")
+
+
+def particle_run_path(preset):
+    p = config["particles"]
+    return (f"results/particles/runs/{preset}/{p['case']}/angle{fmt(p['angle'])}/"
+            f"dx{fmt(p['spacing'])}.nc")
+
+
+def particles_outputs():
+    return [f"results/figures/particles_{n}.png" for n in PARTICLE_FIGURES] + [
+        "results/tables/particles_row_force.csv"
+    ]

@@ -1,9 +1,8 @@
-# Particle pictures of the damping (issue 26): `snakemake -j2 particles` -> the runs of the
+# Particle pictures of the damping: `snakemake -j2 particles` -> the runs of the
 # `particles` block with particle snapshots (results/particles/runs/...), the figures
 # results/figures/particles_{pressure_deviation,velocity_ratio,row_force}.png and the table
 # results/tables/particles_row_force.csv (docs/damping.md §5).  One run per scheme preset, side
 # by side; the numerics are mpsflow.snapshots and mpsflow.particle_plots.
-include: "particles_common.smk"
 
 
 rule particles:
@@ -24,17 +23,15 @@ rule simulate_particles:
         preset="|".join(PRESETS),
     threads: config["threads"]
     params:
-        t_end=config["particles"]["t_end"],
-        output_interval=config["particles"]["output_interval"],
-        snapshot_interval=config["particles"]["snapshot_interval"],
-        sets=lambda w: simulate_sets(w),
+        **simulate_params(
+            extra=lambda w: (
+                f"--preset {w.preset} "
+                f"--snapshot-interval {config['particles']['snapshot_interval']}"
+            ),
+            timing=config["particles"],
+        ),
     shell:
-        "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
-        "mpsflow simulate --case {wildcards.case} --angle {wildcards.angle} "
-        "--spacing {wildcards.spacing} --t-end {params.t_end} "
-        "--output-interval {params.output_interval} --preset {wildcards.preset} {params.sets} "
-        "--snapshot-interval {params.snapshot_interval} --threads {threads} --out {output} "
-        "> {log} 2>&1"
+        SIMULATE_SHELL
 
 
 rule particle_figures:
