@@ -96,8 +96,11 @@ def normal_gravity_runs(cfg):
 
 
 def scheme_study_runs(cfg):
-    """(variant, case, angle, spacing) of every run of the scheme studies."""
-    return [(v, c, a, s) for v in cfg["scheme_studies"] for c, a, s in main_runs(cfg)]
+    """(variant, case, angle, spacing) of every run of the scheme studies: the main grid, at
+    ``scheme_study_spacings`` where that is set."""
+    spacings = cfg.get("scheme_study_spacings") or cfg["spacings"]
+    return [(v, c, a, s) for v in cfg["scheme_studies"] for c in cfg["cases"]
+            for a in cfg["angles"] for s in spacings]
 
 
 def L_study_runs(cfg):

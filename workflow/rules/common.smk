@@ -228,8 +228,8 @@ def normal_gravity_input(variant):
 
 # ---- schemes -----------------------------------------------------------------------------------
 def scheme_analyses(wildcards):
-    return [run_path(f"schemes/{wildcards.variant}/analysis", c, a, s)
-            for c, a, s in study.main_runs(config)]
+    return [run_path(f"schemes/{v}/analysis", c, a, s)
+            for v, c, a, s in study.scheme_study_runs(config) if v == wildcards.variant]
 
 
 def scheme_outputs():

@@ -250,6 +250,12 @@ properties:
     items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
     uniqueItems: true
     default: []
+  scheme_study_spacings:
+    description: spacings of the scheme studies (empty = the main study's `spacings`)
+    type: array
+    items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+    uniqueItems: true
+    default: []
   L_study:
     description: >
       sensitivity to the unstated channel width / film thickness L, target `snakemake -j2
