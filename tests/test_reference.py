@@ -88,3 +88,12 @@ def test_missing_table_row_and_bad_input(reference, capsys):
                  str(out)]) == 2
     assert "results=" in capsys.readouterr().err
     assert main(["compare-reference", "--reference", str(root)]) == 2
+
+
+def test_cost_tables_are_not_compared(reference):
+    root, out = reference
+    (out / "tables" / "cost.csv").write_text("case,angle,spacing,wall_time_s\npoiseuille,2,0.001,3.0\n")
+    fresh = root / "fresh3"
+    _tables(fresh)
+    (fresh / "cost.csv").write_text("case,angle,spacing,wall_time_s\npoiseuille,2,0.001,9.0\n")
+    assert compare(fresh, out) == []

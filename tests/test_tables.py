@@ -56,3 +56,12 @@ def test_error_measures_side_by_side(analyses, tmp_path):
     one = summary.sel(case="poiseuille", comparison="snapshot", angle=2.0, spacing=0.001)
     for m in ("error_pct", "rel_l2_pct", "mse_max2_pct", "mse"):
         assert row[m].item() == pytest.approx(float(one[m]), rel=1e-4)
+
+
+def test_cost_table_has_the_run_statistics(analyses, tmp_path):
+    summary = collect(list(analyses.values()))
+    tables(summary, tmp_path)
+    df = pd.read_csv(tmp_path / "cost.csv")
+    assert list(df.columns[:3]) == ["case", "angle", "spacing"]
+    assert {"steps", "wall_time_s", "n_fluid"} <= set(df.columns)
+    assert len(df) == 8

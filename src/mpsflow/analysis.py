@@ -48,6 +48,8 @@ RUN_STATS = {
     "dt_max": ("s", "largest time step"),
     "dt_mean": ("s", "mean time step"),
     "wall_time_s": ("s", "wall-clock time of the simulation"),
+    "first_step_s": ("s", "wall-clock time of the first step (it compiles or loads the kernels)"),
+    "particle_steps_per_s": ("s-1", "particles x steps per wall-clock second after the first step"),
     "ppe_iterations_mean": ("1", "mean PPE solver iterations per step"),
     "ppe_iterations_max": ("1", "largest PPE solver iteration count"),
 }

@@ -10,6 +10,7 @@ written by hand, and the docs quote their numbers from it.
 ``compare(results_dir, reference_dir, rtol)`` reads every table of the reference and the
 same-named table of a fresh sweep and lists the cells that moved (numbers beyond ``rtol``, text
 that differs) and what is missing on either side: ``mpsflow compare-reference`` prints them.
+The tables of measured times (:data:`VOLATILE_TABLES`) are left out: they hold for one host.
 """
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ import xarray as xr
 
 from . import io as _io
 
+#: tables of measured times: they hold for the host of their runs, so the regression check
+#: leaves them out (``manifest.json`` names the host)
+VOLATILE_TABLES = ("cost.csv",)
 #: columns that name a cell (row keys) wherever they appear in a table
 KEY_COLUMNS = ("id", "variant", "normal_gravity_scale", "scheme_dt_max", "L", "case",
                "comparison", "angle", "spacing", "seed")
@@ -166,6 +170,8 @@ def compare(results_dir, reference_dir, rtol: float = 1e-6, atol: float = 0.0) -
     moved = []
     for ref_path in sorted(ref_root.rglob("*.csv")):
         rel = str(ref_path.relative_to(ref_root))
+        if ref_path.name in VOLATILE_TABLES:
+            continue
         new_path = new_root / rel
         if not new_path.is_file():
             moved.append(Moved(rel, "*", "*", "present", "<missing>"))

@@ -30,8 +30,11 @@ TABLE_VARS = {
     "delta_nu_at_bound": None,
     "reynolds": "%.4g",
 }
-#: the main study's table files (TABLE_VARS and the long error-measure table)
-TABLE_FILES = tuple(TABLE_VARS) + ("error_measures",)
+#: the main study's table files (TABLE_VARS, the long error-measure table, the runs' cost)
+TABLE_FILES = tuple(TABLE_VARS) + ("error_measures", "cost")
+#: run statistics of ``cost.csv`` (measured times: they hold for the host of the runs only)
+COST_COLUMNS = ("n_fluid", "n_wall", "n_dummy", "steps", "ppe_iterations_mean", "wall_time_s",
+                "first_step_s", "particle_steps_per_s")
 MAIN_ROWS = ("case", "comparison", "angle")
 ABLATION_TABLE_VARS = {"error_pct": "%.4g", "rel_l2_pct": "%.4g", "delta_nu": "%.4e",
                        "delta_nu_rel": "%.4g", "delta_nu_at_bound": None}
@@ -87,6 +90,18 @@ def error_measures_table(ds: xr.Dataset, rows: Sequence[str] = ("case", "compari
     return _float_labels(df, order)
 
 
+def cost_table(ds: xr.Dataset, rows: Sequence[str] = ("case", "angle", "spacing")) -> pd.DataFrame:
+    """What each run cost: particle counts, steps, PPE iterations, wall times and the sustained
+    rate (the run statistics of :data:`COST_COLUMNS` the summary has), one row per run."""
+    cols = [c for c in COST_COLUMNS if c in ds]
+    if not cols:
+        return pd.DataFrame(columns=list(rows))
+    order = [d for d in rows if d in ds[cols[0]].dims]
+    order += [d for d in ds[cols[0]].dims if d not in order]
+    df = ds[cols].to_dataframe(dim_order=order)[cols].reset_index()
+    return _float_labels(df, order)
+
+
 def _write(df, path, fmt):
     text = df.to_csv(index=False, float_format=fmt) if fmt else df.to_csv(index=False)
     return _io.write_text_atomic(text, path)
@@ -104,6 +119,7 @@ def tables(summary: xr.Dataset, outdir) -> list[Path]:
     paths = [_write(table(summary, var), outdir / f"{var}.csv", fmt)
              for var, fmt in TABLE_VARS.items()]
     paths.append(_write(error_measures_table(summary), outdir / "error_measures.csv", "%.5g"))
+    paths.append(_write(cost_table(summary), outdir / "cost.csv", "%.5g"))
     return paths
 
 
