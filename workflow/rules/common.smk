@@ -260,6 +260,7 @@ def reference_tables():
     files += [p for p in ensemble_outputs() if p.startswith("results/tables/")]
     files += [p for p in scheme_outputs() if p.startswith("results/tables/")]
     files += [p for p in L_outputs() if p.startswith("results/tables/")]
+    files += [p for p in particles_outputs() if p.startswith("results/tables/")]
     return {os.path.relpath(p, "results/tables"): p for p in files}
 
 
