@@ -73,3 +73,10 @@ def test_analysis_params_follow_the_timing_block():
     assert (p["t_compare"], p["mean_window"], p["t_spinup"]) == (2.0, 1.0, 0.01)
     assert p["labels"] == {"variant": "x"}
     assert study.analysis_params(cfg, "falling_film")["t_spinup"] == 0.04
+
+
+def test_ablation_run_selects_variants():
+    cfg = resolved({"ablation": {"run": ["paper_default", "consistent"]}})
+    assert {r[0] for r in study.ablation_runs(cfg)} == {"paper_default", "consistent"}
+    bad = resolved({"ablation": {"run": ["nope"]}})
+    assert any("config key 'ablation.run': 'nope'" in p for p in study.config_problems(bad))

@@ -66,10 +66,16 @@ def main_runs(cfg):
     return [(c, a, s) for c in cfg["cases"] for a in cfg["angles"] for s in cfg["spacings"]]
 
 
+def ablation_variants(cfg) -> list[str]:
+    """The ablation's variants that run: ``ablation.run`` where it names some, else all."""
+    ab = cfg["ablation"]
+    return list(ab.get("run") or ab["variants"])
+
+
 def ablation_runs(cfg):
     """(variant, normal_gravity_scale, case, angle, spacing) of every ablation run."""
     ab = cfg["ablation"]
-    return [(v, g, c, a, s) for v in ab["variants"] for g in ab["normal_gravity_scales"]
+    return [(v, g, c, a, s) for v in ablation_variants(cfg) for g in ab["normal_gravity_scales"]
             for c in ab["cases"] for a in ab["angles"] for s in ab["spacings"]]
 
 
@@ -302,6 +308,7 @@ def config_problems(cfg) -> list[str]:
     if not lo < 1 < hi:
         problems.append(
             f"config key 'analysis.delta_nu_bounds': [{lo}, {hi}] must satisfy lo < 1 < hi")
+    problems += _names_problems(cfg, cfg["ablation"].get("run", []), "ablation.run")
     problems += _names_problems(cfg, cfg["ablation"]["dt_study"]["variants"],
                                 "ablation.dt_study.variants")
     problems += _names_problems(cfg, cfg["scheme_studies"], "scheme_studies")

@@ -98,6 +98,12 @@ properties:
         additionalProperties:
           type: object
           additionalProperties: {type: [string, number, boolean]}
+      run:
+        description: names of `variants` the ablation runs (empty = every variant)
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        uniqueItems: true
+        default: []
       normal_gravity_scales:
         type: array
         items: {type: number, minimum: 0}
