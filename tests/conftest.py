@@ -54,3 +54,26 @@ def snapshot_runs(tmp_path_factory):
     assert main(base + ["--snapshot-interval", "0.02", "--out", str(paths["with"])]) == 0
     assert main(base + ["--out", str(paths["without"])]) == 0
     return paths
+
+
+@pytest.fixture(scope="session")
+def synthetic_runs(tmp_path_factory):
+    """Synthetic run files of both cases at 2 and 5 deg, 0.5 and 1 mm (workflow/synthetic.py)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent / "workflow"))
+    from synthetic import synthetic_grid
+
+    return synthetic_grid(tmp_path_factory.mktemp("synthetic_runs"))
+
+
+@pytest.fixture(scope="session")
+def synthetic_analyses(synthetic_runs):
+    """``analysis.analyse_run`` of each synthetic run (snapshot at t_end, window half of it)."""
+    from synthetic import GRID_T_END
+
+    from mpsflow.analysis import analyse_run
+
+    return {k: analyse_run(r, GRID_T_END[k[0]], GRID_T_END[k[0]] / 2)
+            for k, r in synthetic_runs.items()}

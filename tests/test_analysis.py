@@ -3,31 +3,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
-import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).parent / "workflow"))
-from synthetic import GRID_T_END as T_END  # noqa: E402
-from synthetic import synthetic_grid, synthetic_run  # noqa: E402
+from synthetic import synthetic_run  # noqa: E402
 
-from mpsflow import io  # noqa: E402
 from mpsflow.analysis import analyse_run  # noqa: E402
-from mpsflow.summary import collect  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    return synthetic_grid(tmp_path_factory.mktemp("runs"))
-
-
-@pytest.fixture(scope="module")
-def analyses(runs):
-    return {k: analyse_run(r, T_END[k[0]], T_END[k[0]] / 2) for k, r in runs.items()}
-
-
-def test_analyse_recovers_damping(analyses):
-    for (case, angle, spacing), an in analyses.items():
+def test_analyse_recovers_damping(synthetic_analyses):
+    for (case, angle, spacing), an in synthetic_analyses.items():
         expect = 0.2 * spacing / 0.001
         np.testing.assert_allclose(an["delta_nu_rel"].values, expect, rtol=2e-3, atol=2e-4)
         assert (an["delta_nu_at_bound"].values == 0).all()
@@ -48,8 +33,8 @@ def test_analyse_exact_run_has_zero_error():
     sim, ex = an["vx_sim"].sel(comparison="snapshot"), an["vx_exact"].sel(comparison="snapshot")
     assert float(abs(sim - ex).max()) < 0.02 * float(ex.max())
 
-def test_compare_time_must_be_output_time(runs):
-    run = runs[("poiseuille", 2.0, 0.001)]
+def test_compare_time_must_be_output_time(synthetic_runs):
+    run = synthetic_runs[("poiseuille", 2.0, 0.001)]
     with pytest.raises(ValueError, match="not an output time"):
         analyse_run(run, 0.305, 0.1)
     with pytest.raises(ValueError, match="past the end"):
@@ -58,10 +43,10 @@ def test_compare_time_must_be_output_time(runs):
         analyse_run(run, 0.2, 0.5)
 
 
-def test_spinup_comparison_measures_the_transient(runs):
+def test_spinup_comparison_measures_the_transient(synthetic_runs):
     """At t_spinup the profile is still growing: the damped run's error there is larger than at
     steady state relative to its size, and delta-nu is recovered from the transient too."""
-    run = runs[("poiseuille", 2.0, 0.001)]
+    run = synthetic_runs[("poiseuille", 2.0, 0.001)]
     an = analyse_run(run, 0.6, 0.3, t_spinup=0.02)
     assert list(an["comparison"].values) == ["snapshot", "mean", "spinup"]
     sp = an.sel(comparison="spinup")
@@ -75,10 +60,10 @@ def test_spinup_comparison_measures_the_transient(runs):
         analyse_run(run, 0.6, 0.3, t_spinup=0.0)
 
 
-def test_error_measures_and_reynolds(analyses):
+def test_error_measures_and_reynolds(synthetic_analyses):
     from mpsflow.metrics import ERROR_MEASURES, mse_max2_pct, nrmse_pct, rel_l2_pct
 
-    for (case, angle, spacing), an in analyses.items():
+    for (case, angle, spacing), an in synthetic_analyses.items():
         for m in ERROR_MEASURES:
             assert "long_name" in an[m].attrs and "units" in an[m].attrs
         snap = an.sel(comparison="snapshot")

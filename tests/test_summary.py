@@ -1,33 +1,20 @@
-"""mpsflow.summary: per-run analyses stacked into the summary."""
+"""mpsflow.summary: per-run synthetic_analyses stacked into the summary."""
 import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).parent / "workflow"))
-from synthetic import GRID_T_END as T_END  # noqa: E402
-from synthetic import synthetic_grid, synthetic_run  # noqa: E402
 
 from mpsflow import io  # noqa: E402
 from mpsflow.analysis import analyse_run  # noqa: E402
 from mpsflow.summary import collect  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    return synthetic_grid(tmp_path_factory.mktemp("runs"))
-
-
-@pytest.fixture(scope="module")
-def analyses(runs):
-    return {k: analyse_run(r, T_END[k[0]], T_END[k[0]] / 2) for k, r in runs.items()}
-
-
-def test_collect_dims_and_attrs(analyses, tmp_path):
-    summary = collect(list(analyses.values()), config={"test": 1})
+def test_collect_dims_and_attrs(synthetic_analyses, tmp_path):
+    summary = collect(list(synthetic_analyses.values()), config={"test": 1})
     assert summary["error_pct"].dims == ("case", "angle", "spacing", "comparison")
     assert summary["vx_sim"].dims == ("case", "angle", "spacing", "comparison", "eta")
     assert summary["probe_vx_sim"].dims == ("case", "angle", "spacing", "time")
@@ -49,14 +36,14 @@ def test_collect_dims_and_attrs(analyses, tmp_path):
     assert back["delta_nu_at_bound"].dtype == np.int8
     assert back["run_config"].sel(case="poiseuille", angle=2.0, spacing=0.001).item().startswith("{")
     with pytest.raises(ValueError, match="duplicate"):
-        collect(list(analyses.values())[:2] * 2)
+        collect(list(synthetic_analyses.values())[:2] * 2)
 
-def test_collect_extra_dims(runs):
+def test_collect_extra_dims(synthetic_runs):
     """The ablation shape: extra labelled dims (variant, normal_gravity_scale)."""
     ans = []
     for variant in ("paper", "pmin"):
         for key in [("poiseuille", 2.0, 0.001), ("poiseuille", 5.0, 0.001)]:
-            ans.append(analyse_run(runs[key], 0.6, 0.2, labels={"variant": variant}))
+            ans.append(analyse_run(synthetic_runs[key], 0.6, 0.2, labels={"variant": variant}))
     s = collect(ans, dims=("variant", "normal_gravity_scale", "case", "angle", "spacing"))
     assert s["error_pct"].dims == ("variant", "normal_gravity_scale", "case", "angle",
                                    "spacing", "comparison")

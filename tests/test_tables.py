@@ -5,30 +5,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).parent / "workflow"))
-from synthetic import GRID_T_END as T_END  # noqa: E402
-from synthetic import synthetic_grid, synthetic_run  # noqa: E402
 
-from mpsflow import io  # noqa: E402
-from mpsflow.analysis import analyse_run  # noqa: E402
 from mpsflow.summary import collect  # noqa: E402
 from mpsflow.tables import tables  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    return synthetic_grid(tmp_path_factory.mktemp("runs"))
-
-
-@pytest.fixture(scope="module")
-def analyses(runs):
-    return {k: analyse_run(r, T_END[k[0]], T_END[k[0]] / 2) for k, r in runs.items()}
-
-
-def test_tables(analyses, tmp_path):
-    summary = collect(list(analyses.values()))
+def test_tables(synthetic_analyses, tmp_path):
+    summary = collect(list(synthetic_analyses.values()))
     paths = tables(summary, tmp_path / "tables")
     names = sorted(p.name for p in paths)
     from mpsflow.tables import TABLE_FILES
@@ -45,8 +30,8 @@ def test_tables(analyses, tmp_path):
     assert np.isfinite(dn.iloc[:, 3:].to_numpy()).all()
 
 
-def test_error_measures_side_by_side(analyses, tmp_path):
-    summary = collect(list(analyses.values()))
+def test_error_measures_side_by_side(synthetic_analyses, tmp_path):
+    summary = collect(list(synthetic_analyses.values()))
     tables(summary, tmp_path)
     df = pd.read_csv(tmp_path / "error_measures.csv")
     assert list(df.columns) == ["case", "comparison", "angle", "spacing", "error_pct",
@@ -58,8 +43,8 @@ def test_error_measures_side_by_side(analyses, tmp_path):
         assert row[m].item() == pytest.approx(float(one[m]), rel=1e-4)
 
 
-def test_cost_table_has_the_run_statistics(analyses, tmp_path):
-    summary = collect(list(analyses.values()))
+def test_cost_table_has_the_run_statistics(synthetic_analyses, tmp_path):
+    summary = collect(list(synthetic_analyses.values()))
     tables(summary, tmp_path)
     df = pd.read_csv(tmp_path / "cost.csv")
     assert list(df.columns[:3]) == ["case", "angle", "spacing"]

@@ -87,14 +87,9 @@ def rel_l2_pct(v_sim, v_exact) -> float:
 
 def mse_max2_pct(v_sim, v_exact) -> float:
     """Mean squared error over the squared analytic maximum, in percent:
-    ``100 * mean((v_sim - v_exact)^2) / max(v_exact)^2``; NaN as :func:`nrmse_pct`."""
-    a, b = _pair(v_sim, v_exact)
-    if a.size == 0:
-        return float("nan")
-    vmax = float(np.max(b))
-    if not vmax > 0:
-        return float("nan")
-    return float(100.0 * np.mean((a - b) ** 2) / vmax ** 2)
+    ``100 * mean((v_sim - v_exact)^2) / max(v_exact)^2`` (``nrmse_pct`` squared over 100);
+    NaN as :func:`nrmse_pct`."""
+    return nrmse_pct(v_sim, v_exact) ** 2 / 100.0
 
 
 #: The error measures of a profile comparison, by the name they carry in the summary:
