@@ -1,15 +1,10 @@
 """mpsflow.tables: the CSV tables of a summary."""
-import sys
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "workflow"))
-
-from mpsflow.summary import collect  # noqa: E402
-from mpsflow.tables import tables  # noqa: E402
+from mpsflow.summary import collect
+from mpsflow.tables import tables
 
 
 def test_tables(synthetic_analyses, tmp_path):
