@@ -27,7 +27,7 @@ def main():
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     import numpy as np
 
-    from mpsflow import jit, linsolve, operators, pressure, stepper
+    from mpsflow import jit, linsolve, operators, ppe, stepper, viscosity
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
 
@@ -70,24 +70,24 @@ def main():
 
     print(f"paper case, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
     timed("predict (viscous .. PPE assembly)", predict, restore=True)
-    timed("  viscous stage", lambda: stepper.viscous_stage(
+    timed("  viscous stage", lambda: viscosity.viscous_stage(
         s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
         s.lap_mode, s.wall_mode, s.l0, prm.nu, dt, nsub, s.fx, s.fy,
         s.scheme.viscosity == "implicit", s.surface, *s._vgroups), restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
     if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
-        build = lambda: pressure.viscous_groups_eq6(  # noqa: E731 (the parallel step's builder)
+        build = lambda: viscosity.viscous_groups_eq6(  # noqa: E731 (the parallel step's builder)
             s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.lap_coef, s.plane, s.normal,
             s.wall_mode, s.l0)
         timed("    Eq. 6 rows grouped by width", build)
-        if not jit.PARALLEL:  # the serial step's builder (pressure.viscous_groups_eq6_kept)
+        if not jit.PARALLEL:  # the serial step's builder (viscosity.viscous_groups_eq6_kept)
             timed("    the same, groups kept", lambda: (
-                pressure.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
+                viscosity.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
                                                  s.lap_coef, s.plane, s.normal, s.wall_mode,
                                                  s.l0, *s._vgroups)))
         fidx, groups, vd = build()
         uf, vf = s.u[fidx], s.v[fidx]
-        timed(f"    {nsub} explicit sub-steps", lambda: pressure.explicit_viscous_substeps_grouped(
+        timed(f"    {nsub} explicit sub-steps", lambda: viscosity.explicit_viscous_substeps_grouped(
             groups, vd, uf.copy(), vf.copy(), prm.nu, dt / nsub, nsub, s.fx, s.fy))
     reset()
     predict()
@@ -97,11 +97,11 @@ def main():
         s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.scheme.collision, pnd, count))
     w = operators.pair_geometry(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, False, pnd,
                                 count)[6]
-    timed("  PPE assembly", lambda: pressure.assemble_ppe_ell(
+    timed("  PPE assembly", lambda: ppe.assemble_ppe_ell(
         ps, pe, pj, w, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
-    sol0 = pressure.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
+    sol0 = ppe.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
                                s._guess_order_now(), row, nrow)
-    key = pressure.row_keys(row, nrow, s.ids)
+    key = ppe.row_keys(row, nrow, s.ids)
 
     def solve():
         x = sol0.copy()

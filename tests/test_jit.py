@@ -129,7 +129,7 @@ def test_numeric_modules_are_the_kernel_modules_and_what_they_import():
     sources = {p.stem: p.read_text() for p in root.glob("*.py")}
     with_kernels = {m for m, text in sources.items()
                     if "@kernel(" in text or "cached_kernel(" in text or m == "jit"}
-    assert {"pressure", "stepper", "operators", "linsolve"} <= with_kernels
+    assert {"ppe", "viscosity", "sparse", "stepper", "operators", "linsolve"} <= with_kernels
     reach = set(with_kernels)
     for m in with_kernels:
         reach |= _package_imports(sources[m]) - {"__init__"}

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from mpsflow.kernels import DUMMY, FLUID
-from mpsflow.neighbours import brute_force_pairs, neighbour_list
+from mpsflow.neighbours import neighbour_list
+from mpsflow.reference import brute_force_pairs
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

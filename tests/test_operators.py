@@ -3,14 +3,14 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from mpsflow import operators, pressure
+from mpsflow import neighbours, operators, reference, viscosity
 from mpsflow.kernels import FLUID, WALL
 
 
 def test_pnd_equals_n0_in_lattice_interior(lattice):
     L = lattice
     pnd = np.zeros(L.x.size); count = np.zeros(L.x.size)
-    operators.particle_number_density(L.ps, L.pe, L.w, L.kind, pnd, count)
+    reference.particle_number_density(L.ps, L.pe, L.w, L.kind, pnd, count)
     np.testing.assert_allclose(pnd[L.interior], L.lc.n0, rtol=1e-12)
     assert np.all(count[L.interior] == L.lc.count0)
     assert np.all(pnd[~L.interior] < L.lc.n0 + 1e-12)
@@ -56,7 +56,7 @@ def test_laplacian_of_quadratic_field_on_lattice(lattice, mode):
     L = lattice
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, mode), phi, L.kind, out)
+    reference.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, mode), phi, L.kind, out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-10)
 
 
@@ -66,10 +66,10 @@ def test_least_squares_laplacian_is_exact_on_disordered_particles(jittered):
     L = jittered
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_LS), phi, L.kind,
+    reference.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_LS), phi, L.kind,
                                out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-9)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_ORIGINAL), phi,
+    reference.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_ORIGINAL), phi,
                                L.kind, out)
     assert np.abs(out[L.interior] - 5.0).max() > 0.05 * 5.0
 
@@ -96,7 +96,7 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
 
 
 @pytest.mark.parametrize("laplacian", ["original", "least_squares"])
-@pytest.mark.parametrize("wall_mode", [operators.WALLV_ZERO, operators.WALLV_MIRROR])
+@pytest.mark.parametrize("wall_mode", [viscosity.WALLV_ZERO, viscosity.WALLV_MIRROR])
 def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
@@ -111,7 +111,7 @@ def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
                                                          sim.nbr, sim.re, sim.Lx)
     c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface, sim.re,
                                     sim.lap_coef, sim.lap_mode, sim.l0, True)
-    operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+    reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
                                  sim.normal, wall_mode, sim.l0, lu, lv)
     fidx, ip, ind, a, d = sim.viscous_operator()
     A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
@@ -136,7 +136,7 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
                                                              sim.start, sim.nbr, sim.re, sim.Lx)
         c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface,
                                         sim.re, sim.lap_coef, sim.lap_mode, sim.l0, True)
-        operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
+        reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
                                      sim.normal, sim.wall_mode, sim.l0, lu, lv)
         first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
         out[mode] = np.abs(lu[first]).max()
@@ -155,7 +155,7 @@ def test_pair_geometry_without_r_is_active_pairs(jittered):
                                    count)
     assert slim[5].size == 0
     ref_pnd, ref_count = np.zeros(L.x.size), np.zeros(L.x.size)
-    operators.particle_number_density(full[0], full[1], full[6], L.kind, ref_pnd, ref_count)
+    reference.particle_number_density(full[0], full[1], full[6], L.kind, ref_pnd, ref_count)
     assert np.array_equal(pnd, ref_pnd) and np.array_equal(count, ref_count)
     ps, pe = full[0], full[1]
     used = np.concatenate([np.arange(a, b) for a, b in zip(ps[:-1], pe)])
@@ -184,7 +184,7 @@ def test_displacement_bounds_bound_every_pair_and_discount_a_common_drift(flow):
     x = np.mod(xref + dx, Lx)  # wrapped, as the solver keeps x: minimum image must undo it
     y = yref + dy
     xs, ys = xref - 1e-4, yref.copy()
-    b, m = operators.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
+    b, m = neighbours.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
     rel = np.hypot(dx[:, None] - dx[None, :], dy[:, None] - dy[None, :])
     assert rel.max() <= 2 * b * (1 + 1e-12)
     assert b <= np.hypot(dx, dy).max() * (1 + 1e-12)  # never worse than the largest path

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from mpsflow import operators, pressure
+from mpsflow import operators, ppe, reference, sparse, viscosity
 from mpsflow.kernels import FLUID
 from mpsflow.linsolve import AMGSolver
 from mpsflow.scheme import RunParams, Scheme
@@ -14,13 +14,13 @@ def _system(case="falling_film", spacing=5e-4, perturbation=0.1):
                      Scheme())
     dt = 1e-4
     sim.step(dt)
-    row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
+    row, nrow = ppe.unknown_rows(sim.kind, sim.surface)
     ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
                                                        sim.nbr, sim.re, sim.Lx)
-    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow,
+    ip, ind, dat = reference.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow,
                                          sim.lc.laplacian_coef,
                                          sim.scheme.compressibility * 1000 / dt**2)
-    rhs = pressure.ppe_source(sim.pnd, np.zeros(sim.x.size), row, nrow, sim.lc.n0, dt, 1000.0,
+    rhs = ppe.ppe_source(sim.pnd, np.zeros(sim.x.size), row, nrow, sim.lc.n0, dt, 1000.0,
                               0.2, False, 0.0)
     return sim, row, nrow, ip, ind, dat, rhs
 
@@ -43,7 +43,7 @@ def test_ppe_solvers_reach_tolerance(solver):
     A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))
     x = np.zeros(nrow)
     if solver == "jacobi":
-        it, res = pressure.pcg_ell(*pressure.csr_to_ell(ip, ind, dat), rhs, x, 1e-10, 5000)
+        it, res = sparse.pcg_ell(*sparse.csr_to_ell(ip, ind, dat), rhs, x, 1e-10, 5000)
     else:
         it, res = AMGSolver().solve(row, ip, ind, dat, rhs, x, 1e-10, 500)
     assert res <= 1e-10
@@ -57,7 +57,7 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns():
     import scipy.sparse as sp
 
     s = AMGSolver()
-    key = pressure.row_keys(row, nrow, sim.ids)
+    key = ppe.row_keys(row, nrow, sim.ids)
     x1 = np.zeros(nrow)
     it1, _ = s.solve(key, ip, ind, dat, rhs, x1, 1e-8, 500)
     s.solve(key, ip, ind, dat * 1.01, rhs, np.zeros(nrow), 1e-8, 500)
@@ -96,7 +96,7 @@ def test_amg_rebuilds_an_aged_hierarchy():
     """A hierarchy that needs rebuild_after iterations more than its first solve did is set up
     anew at the next solve; one that keeps its count is reused."""
     sim, row, nrow, ip, ind, dat, rhs = _system("poiseuille", spacing=2.5e-4)
-    key = pressure.row_keys(row, nrow, sim.ids)
+    key = ppe.row_keys(row, nrow, sim.ids)
     s = AMGSolver(rebuild_after=2)
     it1, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
     it1b, _ = s.solve(key, ip, ind, dat, rhs, np.zeros(nrow), 1e-8, 500)
@@ -115,7 +115,7 @@ def test_amg_rebuilds_an_aged_hierarchy():
 def test_implicit_viscous_matrix_is_spd():
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1), Scheme())
     fidx, ip, ind, a, d = sim.viscous_operator()
-    mip, mind, mdat = pressure.implicit_viscous_matrix(ip, ind, a, d, 1e-3 * 1e-3)
+    mip, mind, mdat = viscosity.implicit_viscous_matrix(ip, ind, a, d, 1e-3 * 1e-3)
     M = sp.csr_matrix((mdat, mind, mip), shape=(fidx.size,) * 2).toarray()
     np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-12 * abs(M).max())
     assert np.linalg.eigvalsh(M).min() >= 1.0 - 1e-12
@@ -133,20 +133,20 @@ def _reference_jacobi_cg(A, b, x, rtol, maxiter):
     x = x.copy()
     inv = 1.0 / A.diagonal()
     r = b - A @ x
-    bnorm = np.sqrt(pressure._dot(b, b))
+    bnorm = np.sqrt(sparse.dot(b, b))
     z = r * inv
     p = z.copy()
-    rz = pressure._dot(r, z)
+    rz = sparse.dot(r, z)
     for it in range(1, maxiter + 1):
         q = A @ p
-        alpha = rz / pressure._dot(p, q)
+        alpha = rz / sparse.dot(p, q)
         x += alpha * p
         r -= alpha * q
-        rnorm = np.sqrt(pressure._dot(r, r))
+        rnorm = np.sqrt(sparse.dot(r, r))
         if rnorm <= rtol * bnorm:
             break
         z = r * inv
-        rz_new = pressure._dot(r, z)
+        rz_new = sparse.dot(r, z)
         p = z + (rz_new / rz) * p
         rz = rz_new
     return it, rnorm / bnorm, x
@@ -170,9 +170,9 @@ def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case,
         sim.surface[:] = sim.y > sim.y[sim.kind == FLUID].max() - 1.2e-3
     else:
         sim.surface[:] = (sim.kind == FLUID) & (np.arange(sim.x.size) % 2 == 0)
-    row, nrow = pressure.unknown_rows(sim.kind, sim.surface)
+    row, nrow = ppe.unknown_rows(sim.kind, sim.surface)
     coef, extra = 2.5, 0.1
-    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, coef,
+    cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, sim.kind, row, nrow, coef,
                                                    extra)
     assert counts.min() < cols.shape[1] == counts.max()  # some rows padded
     widest = 1 + (pe - ps[:-1])[row >= 0].max()  # the width the rows are first written at
@@ -189,16 +189,16 @@ def test_ppe_assembled_in_ell_form_is_the_pairwise_matrix_and_solves_alike(case,
         assert counts[ri] == n and vals[ri, 0] == diag
         assert list(cols[ri, :n]) == rc and list(vals[ri, 1:n]) == rv
         assert np.all(cols[ri, n:] == ri) and np.all(vals[ri, n:] == 0.0)
-    ip, ind, dat = pressure.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow, coef, extra)
+    ip, ind, dat = reference.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow, coef, extra)
     assert np.array_equal(np.diff(ip), counts)
-    for a, b in zip(pressure.csr_to_ell(ip, ind, dat), (cols, vals)):
+    for a, b in zip(sparse.csr_to_ell(ip, ind, dat), (cols, vals)):
         assert np.array_equal(a, b)
     A = sp.csr_matrix((dat, ind, ip), shape=(nrow, nrow))
     rhs = np.random.default_rng(6).standard_normal(nrow)
     x0 = 1e-3 * np.random.default_rng(7).standard_normal(nrow)
     it1, r1, x1 = _reference_jacobi_cg(A, rhs, x0, 1e-10, 5000)
     x2 = x0.copy()
-    it2, r2 = pressure.pcg_ell(cols, vals, rhs, x2, 1e-10, 5000)
+    it2, r2 = sparse.pcg_ell(cols, vals, rhs, x2, 1e-10, 5000)
     assert r1 <= 1e-10 and (it1, r1) == (it2, r2) and np.array_equal(x1, x2)
     assert nrow >= 2 * AMGSolver().max_coarse  # the multigrid path, not its Jacobi fallback
     x3 = x0.copy()
@@ -214,7 +214,7 @@ def test_every_cached_kernel_has_a_cache_index_of_its_own():
     from mpsflow.jit import package_kernels
 
     kernels = {id(k): k for k in package_kernels()}
-    assert len(kernels) > 20 and pressure._sub16 in kernels.values()
+    assert len(kernels) > 20 and viscosity._sub16 in kernels.values()
     index = {}
     for k in kernels.values():
         index.setdefault(k._cache._cache_file._index_path, []).append(k.py_func)
@@ -224,12 +224,12 @@ def test_every_cached_kernel_has_a_cache_index_of_its_own():
 
 def test_ell_form_gives_the_csr_products():
     _, ip, ind, a, _ = _viscous_op()
-    cols, vals = pressure.csr_to_ell(ip, ind, a)
+    cols, vals = sparse.csr_to_ell(ip, ind, a)
     assert cols.shape[1] == np.diff(ip).max()
     x = np.random.default_rng(1).standard_normal(ip.size - 1)
     ref = sp.csr_matrix((a, ind, ip), shape=(ip.size - 1,) * 2) @ x
     out = np.empty_like(x)
-    pressure.ell_product_fast(cols, vals, x, out)
+    sparse.ell_product_fast(cols, vals, x, out)
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
 
 
@@ -238,14 +238,14 @@ def test_monotone_substeps_keep_the_maximum_principle():
     largest |u| of a checkerboard-like field cannot grow; with one sub-step fewer it can."""
     fidx, ip, ind, a, d = _viscous_op()
     nu, dt = 1e-3, 2e-3  # dt nu max(d) of a few
-    n = pressure.monotone_substeps(dt, nu, ip, a, d)
+    n = viscosity.monotone_substeps(dt, nu, ip, a, d)
     assert n >= 2 and dt / n * nu * d.max() <= 1.0 + 1e-12
     assert dt / (n - 1) * nu * d.max() > 1.0
     u0 = np.where(np.random.default_rng(2).random(fidx.size) < 0.5, -1.0, 1.0)
-    cols, vals = pressure.csr_to_ell(ip, ind, a)
+    cols, vals = sparse.csr_to_ell(ip, ind, a)
     for nsub, grows in ((n, False), (max(1, n // 2), True)):
         u, v = u0.copy(), u0.copy()
-        pressure.explicit_viscous_substeps(cols, vals, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
+        reference.explicit_viscous_substeps(cols, vals, d, u, v, nu, dt / nsub, 1, 0.0, 0.0)
         assert (np.abs(u).max() > 1.0 + 1e-12) == grows, nsub
 
 
@@ -255,7 +255,7 @@ def test_width_specialised_substeps_match_the_csr_euler_steps(pad):
     generic one) gives the forward-Euler sub-steps written out with the CSR operator, to the
     last bit: same terms in the same order, the padding adding zeros."""
     _, ip, ind, a, d = _viscous_op(perturbation=0.2)
-    cols, vals = pressure.csr_to_ell(ip, ind, a)
+    cols, vals = sparse.csr_to_ell(ip, ind, a)
     m = d.size
     if pad:
         cols = np.hstack([cols, np.repeat(np.arange(m, dtype=np.int32)[:, None], pad, 1)])
@@ -264,9 +264,9 @@ def test_width_specialised_substeps_match_the_csr_euler_steps(pad):
     u0, v0 = rng.standard_normal(m), rng.standard_normal(m)
     nu, dts, nsub, fx, fy = 1e-3, 2e-5, 3, 0.7, -9.8
     u, v = u0.copy(), v0.copy()
-    pressure.explicit_viscous_substeps(cols, vals, d, u, v, nu, dts, nsub, fx, fy)
+    reference.explicit_viscous_substeps(cols, vals, d, u, v, nu, dts, nsub, fx, fy)
     ru, rv = _csr_euler_steps(ip, ind, a, d, u0, v0, nu, dts, nsub, fx, fy)
-    assert cols.shape[1] in pressure.SUBSTEP_WIDTHS or pad == 8
+    assert cols.shape[1] in viscosity.SUBSTEP_WIDTHS or pad == 8
     assert np.array_equal(u, ru) and np.array_equal(v, rv)
 
 
@@ -295,7 +295,7 @@ def test_width_groups_hold_every_row_once_with_its_entries_in_order():
     first = np.concatenate([[0], np.cumsum(count)[:-1]]) + 5  # entries need not start at 0
     col_src = rng.integers(0, 300, count.sum() + 5).astype(np.int32)
     val_src = rng.standard_normal(count.sum() + 5)
-    rows, row_start, width, cols, vals, entry_start = pressure.width_groups(
+    rows, row_start, width, cols, vals, entry_start = viscosity.width_groups(
         col_src, val_src, first, count)
     assert np.array_equal(np.sort(rows), np.arange(300))
     assert np.array_equal(width, np.unique(count)) and np.all(np.diff(width) > 0)
@@ -314,12 +314,12 @@ def test_grouped_substeps_match_the_csr_euler_steps():
     _, ip, ind, a, d = _viscous_op(perturbation=0.2)
     widths = np.diff(ip)
     assert np.unique(widths).size >= 4
-    groups = pressure.width_groups(ind, a, ip[:-1], widths)
+    groups = viscosity.width_groups(ind, a, ip[:-1], widths)
     rng = np.random.default_rng(5)
     u0, v0 = rng.standard_normal(d.size), rng.standard_normal(d.size)
     args = (1e-3, 2e-5, 4, 0.7, -9.8)
     u, v = u0.copy(), v0.copy()
-    pressure.explicit_viscous_substeps_grouped(groups, d, u, v, *args)
+    viscosity.explicit_viscous_substeps_grouped(groups, d, u, v, *args)
     ru, rv = _csr_euler_steps(ip, ind, a, d, u0, v0, *args)
     assert np.array_equal(u, ru) and np.array_equal(v, rv)
 
@@ -334,20 +334,20 @@ def test_eq6_viscous_operator_from_the_verlet_list_is_the_pairwise_one(case, wal
     ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
                                                        sim.nbr, sim.re, sim.Lx)
     assert (pe - ps[:-1]).sum() < sim.nbr.size  # some Verlet pairs lie beyond r_e
-    ref = pressure.viscous_operator(ps, pe, pj, w, sim.lap_coef, sim.y, sim.kind, sim.plane,
+    ref = viscosity.viscous_operator(ps, pe, pj, w, sim.lap_coef, sim.y, sim.kind, sim.plane,
                                     sim.normal, sim.wall_mode, sim.l0)
-    got = pressure.viscous_operator_eq6(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
+    got = viscosity.viscous_operator_eq6(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
                                         sim.Lx, sim.lap_coef, sim.plane, sim.normal,
                                         sim.wall_mode, sim.l0)
     for a, b in zip(ref, got):
         assert np.array_equal(a, b)
     # and its grouping by row width for the explicit sub-steps is that of the CSR operator
-    fidx, groups, diag = pressure.viscous_groups_eq6(sim.x, sim.y, sim.kind, sim.start,
+    fidx, groups, diag = viscosity.viscous_groups_eq6(sim.x, sim.y, sim.kind, sim.start,
                                                      sim.nbr, sim.re, sim.Lx, sim.lap_coef,
                                                      sim.plane, sim.normal, sim.wall_mode,
                                                      sim.l0)
     ip = ref[1]
-    ref_groups = pressure.width_groups(ref[2], ref[3], ip[:-1], ip[1:] - ip[:-1])
+    ref_groups = viscosity.width_groups(ref[2], ref[3], ip[:-1], ip[1:] - ip[:-1])
     for a, b in zip((fidx, diag) + tuple(groups), (ref[0], ref[4]) + tuple(ref_groups)):
         assert np.array_equal(a, b)
 
@@ -376,23 +376,23 @@ def test_kept_viscous_groups_are_the_groups_made_anew_step_after_step():
                                seed=3))
     dt, _, nsub = sim.choose_dt(0.01)
     m = int((sim.kind == FLUID).sum())
-    buf = pressure.viscous_group_buffers(m, int(np.diff(sim.start).max()) + 6)
+    buf = viscosity.viscous_group_buffers(m, int(np.diff(sim.start).max()) + 6)
     kept = rebuilt = 0
     resorts = sim.resorts
     for _ in range(150):
         args = (sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef,
                 sim.plane, sim.normal, sim.wall_mode, sim.l0)
         half = buf[1][-1]
-        fidx, groups, diag = pressure.viscous_groups_eq6_kept(*args, *buf)
+        fidx, groups, diag = viscosity.viscous_groups_eq6_kept(*args, *buf)
         rebuilt += buf[1][-1] != half
         kept += buf[1][-1] == half
-        ref = pressure.viscous_groups_eq6(*args)
+        ref = viscosity.viscous_groups_eq6(*args)
         assert np.array_equal(fidx, ref[0]) and np.array_equal(diag, ref[2])
         _same_groups(groups, ref[1])
         sub = (1e-3, dt / nsub, nsub, sim.fx, sim.fy)
         u, v, ru, rv = sim.u.copy(), sim.v.copy(), sim.u.copy(), sim.v.copy()
-        pressure.explicit_viscous_substeps_at(groups, diag, u, v, fidx, *sub)
-        pressure.explicit_viscous_substeps_at(ref[1], ref[2], ru, rv, ref[0], *sub)
+        viscosity.explicit_viscous_substeps_at(groups, diag, u, v, fidx, *sub)
+        viscosity.explicit_viscous_substeps_at(ref[1], ref[2], ru, rv, ref[0], *sub)
         assert np.array_equal(u, ru) and np.array_equal(v, rv)
         sim.step(dt, nsub)
     assert kept >= 5 and rebuilt >= 5  # both ways were taken (13 and 137 here)
@@ -402,9 +402,9 @@ def test_kept_viscous_groups_are_the_groups_made_anew_step_after_step():
 def test_kept_viscous_groups_refuse_buffers_too_small_for_the_neighbour_list():
     sim = Simulation(RunParams(case="poiseuille", spacing=1e-3))
     m = int((sim.kind == FLUID).sum())
-    buf = pressure.viscous_group_buffers(m, int(np.diff(sim.start).max()) - 1)
+    buf = viscosity.viscous_group_buffers(m, int(np.diff(sim.start).max()) - 1)
     with pytest.raises(ValueError, match="viscous_group_buffers"):
-        pressure.viscous_groups_eq6_kept(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
+        viscosity.viscous_groups_eq6_kept(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
                                          sim.Lx, sim.lap_coef, sim.plane, sim.normal,
                                          sim.wall_mode, sim.l0, *buf)
 
@@ -415,20 +415,20 @@ def test_clip_modes():
     from mpsflow.scheme import ConfigError
 
     surf, none = np.array([0, 1, 0], dtype=np.bool_), np.zeros(3, dtype=np.bool_)
-    assert pressure.clip_now(2, surf) and not pressure.clip_now(2, none)
-    assert pressure.clip_now(1, none) and not pressure.clip_now(0, surf)
+    assert ppe.clip_now(2, surf) and not ppe.clip_now(2, none)
+    assert ppe.clip_now(1, none) and not ppe.clip_now(0, surf)
     assert Scheme().clip_negative_pressure == "free_surface"
     assert Scheme.from_dict({"clip_negative_pressure": True}).clip_negative_pressure == "always"
     assert Scheme.from_dict({"clip_negative_pressure": "false"}).clip_negative_pressure == "never"
     with pytest.raises(ConfigError, match="clip_negative_pressure.*always"):
         Scheme.from_dict({"clip_negative_pressure": "sometimes"})
     p = np.array([5.0, 5.0, 5.0])
-    pressure.scatter_rows(np.array([-1.0, 2.0]), np.array([0, -1, 1]), p,
-                          pressure.clip_now(2, surf))
+    ppe.scatter_rows(np.array([-1.0, 2.0]), np.array([0, -1, 1]), p,
+                          ppe.clip_now(2, surf))
     assert np.array_equal(p, [0.0, 0.0, 2.0])
 
 
-@pytest.mark.parametrize("name,order", sorted(pressure.GUESS_ORDER.items()))
+@pytest.mark.parametrize("name,order", sorted(ppe.GUESS_ORDER.items()))
 def test_initial_guess_extrapolates_polynomials_in_time_exactly(name, order):
     """guess_rows: the degree-``order`` extrapolation is exact for a pressure that is a
     polynomial of that degree in time (and not for one degree more), and shifts the history."""
@@ -445,7 +445,7 @@ def test_initial_guess_extrapolates_polynomials_in_time_exactly(name, order):
     for degree, exact in ((order, True), (order + 1, False)):
         p, h1, h2 = field(0.0, degree), field(-1.0, degree), field(-2.0, degree)
         h1_in, p_in = h1.copy(), p.copy()
-        guess = pressure.guess_rows(p, h1, h2, order, row, nrow)
+        guess = ppe.guess_rows(p, h1, h2, order, row, nrow)
         ok = row >= 0
         err = np.abs(guess[row[ok]] - field(1.0, degree)[ok]).max()
         assert (err < 1e-12) == exact, (name, degree, err)

@@ -27,9 +27,9 @@ _guard = threading.Lock()
 
 def lock_path() -> str:
     """The lock file, beside the package's numba cache (where numba writes it)."""
-    from . import pressure
+    from . import sparse
 
-    cache = getattr(getattr(pressure.pcg_ell, "_cache", None), "_cache_path", None)
+    cache = getattr(getattr(sparse.pcg_ell, "_cache", None), "_cache_path", None)
     return os.path.join(cache or tempfile.gettempdir(), "mpsflow-compile.lock")
 
 

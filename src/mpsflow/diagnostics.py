@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import operators
+from . import operators, reference
 from .kernels import FLUID, LatticeConstants
 from .neighbours import neighbour_list
 
@@ -79,7 +79,7 @@ def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor:
         c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind,
                                         np.zeros(x.size, dtype=np.bool_), lc.re, coef, mode, l0,
                                         False)
-        operators.laplacian_scalar(ps, pe, pj, c, y * y, kind, lap)
+        reference.laplacian_scalar(ps, pe, pj, c, y * y, kind, lap)
         i = int(np.argmin(np.abs(y - 6 * l0) + np.abs(x - 5.5 * l0)))
         out.append(lap[i] / 2.0)
     return np.asarray(out)

@@ -35,14 +35,17 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+
 #: Whether ``prange`` loops are compiled parallel in this process (see the module docstring).
 PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
+
 
 #: The modules whose code or global constants compiled kernels can reach: those that define
 #: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the
 #: set from the sources and checks it against this one).
 NUMERIC_MODULES = ("boundaries", "cases", "compile_lock", "jit", "kernels", "linsolve",
-                   "neighbours", "operators", "pressure", "scheme", "solver", "stepper")
+                   "neighbours", "operators", "ppe", "reference", "scheme", "solver", "sparse",
+                   "stepper", "viscosity")
 
 
 def numerics_fingerprint(root: str | Path | None = None,
@@ -74,7 +77,7 @@ def kernel(*, parallel: bool = False, name: str | None = None, **flags):
     """``njit(cache=True, **flags)``, parallel if ``parallel`` and the process has threads.
 
     ``name``: the kernel's name (a factory-made function needs one of its own, so a cache index
-    of its own: ``pressure.cached_kernel``)."""
+    of its own: ``cached_kernel``)."""
 
     def decorate(py_func):
         if name is not None:
@@ -84,6 +87,19 @@ def kernel(*, parallel: bool = False, name: str | None = None, **flags):
         return _stamp(njit(cache=True, parallel=parallel and PARALLEL, **flags)(py_func))
 
     return decorate
+
+
+def cached_kernel(py_func, name, **flags):
+    """``jit.kernel`` of a factory-made function, renamed ``name`` first.
+
+    numba names a kernel's cache index file by qualname and line, so kernels made by one
+    factory would share an index.  That is unsafe: two processes compiling on a cold cache
+    (``snakemake -j2``) can each give a different kernel the same entry number, and the index
+    then maps a kernel to another's machine code (a segfault in CI: the viscous sub-steps of
+    one row width running another width's code).  A name of its own gives each kernel an index
+    of its own (``tests/test_jit.py::test_every_cached_kernel_has_a_cache_index_of_its_own``).
+    """
+    return kernel(name=name, **flags)(py_func)
 
 
 def package_kernels():

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.sparse import diags as sp_diags
 
 from .jit import kernel
-from .pressure import _dot, _spmv, csr_to_ell, ell_product_fast, ell_to_csr
+from .sparse import csr_product, csr_to_ell, dot, ell_product_fast, ell_to_csr, pcg_ell
 
 
 @kernel(fastmath=True)
@@ -137,7 +137,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         return
     _gs(cols0, vals0, inv0, z, r, True)
     _ell_residual(cols0, vals0, z, r, res0)
-    _spmv(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
+    csr_product(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
     for l in range(nc - 1):  # coarse levels above the coarsest
         cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
         x = xs[voff[l]:voff[l + 1]]
@@ -146,7 +146,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         x[:] = 0.0
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, b, True)
         _ell_residual(cols, vals, x, b, rr)
-        _spmv(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
+        csr_product(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
               bs[voff[l + 1]:voff[l + 2]])
     b = bs[voff[nc - 1]:voff[nc]]
     xl = xs[voff[nc - 1]:voff[nc]]
@@ -161,12 +161,12 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         n = cols.shape[0]
         x = xs[voff[l]:voff[l + 1]]
         rr = rs[voff[l]:voff[l + 1]]
-        _spmv(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
+        csr_product(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
               xs[voff[l + 1]:voff[l + 2]], rr)
         for k in range(n):
             x[k] += rr[k]
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, bs[voff[l]:voff[l + 1]], False)
-    _spmv(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
+    csr_product(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
     for k in range(z.shape[0]):
         z[k] += res0[k]
     _gs(cols0, vals0, inv0, z, r, False)
@@ -175,34 +175,34 @@ def _vcycle(fine, lv, coarse_inv, r, z):
 @kernel()
 def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     n = b.shape[0]
-    bnorm = np.sqrt(_dot(b, b))
+    bnorm = np.sqrt(dot(b, b))
     if bnorm == 0.0:
         x[:] = 0.0
         return 0, 0.0
     cols, vals = fine[0], fine[1]
     r = np.empty(n)
     _ell_residual(cols, vals, x, b, r)
-    rnorm = np.sqrt(_dot(r, r))
+    rnorm = np.sqrt(dot(r, r))
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm
     z = np.empty(n)
     _vcycle(fine, lv, coarse_inv, r, z)
     p = z.copy()
     q = np.empty(n)
-    rz = _dot(r, z)
+    rz = dot(r, z)
     it = 0
     while it < maxiter:
         it += 1
         ell_product_fast(cols, vals, p, q)
-        alpha = rz / _dot(p, q)
+        alpha = rz / dot(p, q)
         for k in range(n):
             x[k] += alpha * p[k]
             r[k] -= alpha * q[k]
-        rnorm = np.sqrt(_dot(r, r))
+        rnorm = np.sqrt(dot(r, r))
         if rnorm <= rtol * bnorm:
             break
         _vcycle(fine, lv, coarse_inv, r, z)
-        rz_new = _dot(r, z)
+        rz_new = dot(r, z)
         beta = rz_new / rz
         rz = rz_new
         for k in range(n):
@@ -425,13 +425,11 @@ class AMGSolver:
 
     def solve_ell(self, key, cols, vals, counts, b, x, rtol, maxiter, csr=None):
         """Solve A x = b in place from the initial ``x``, A in ELL form (``cols``, ``vals``,
-        ``counts`` entries per row: ``pressure.assemble_ppe_ell``); returns (iterations,
+        ``counts`` entries per row: ``ppe.assemble_ppe_ell``); returns (iterations,
         relative residual).  ``csr``: the same matrix in CSR form, if at hand (a setup needs
         it; otherwise it is derived when one is due)."""
         if b.size < 2 * self.max_coarse:
-            from .pressure import pcg_ell  # too small for multigrid to pay
-
-            return pcg_ell(cols, vals, b, x, rtol, maxiter)
+            return pcg_ell(cols, vals, b, x, rtol, maxiter)  # too small for multigrid to pay
         h = self._find(key) or self._setup(key, *(csr or ell_to_csr(cols, vals, counts)))
         x0 = x.copy()
         it, res = h.run(cols, vals, b, x, rtol, maxiter)

@@ -2,7 +2,7 @@
 
 Pairs are kept up to ``cutoff = re + skin``; operators test r < re themselves, so the list stays
 valid until two particles have moved a skin relative to each other
-(``operators.displacement_bounds``).  Each row holds its neighbours in increasing index, so
+(``displacement_bounds``).  Each row holds its neighbours in increasing index, so
 the pairs an operator takes (those within re) come in the same order whenever the list was
 built: every sum over the list is the same for any thread count and any rebuild schedule.
 """
@@ -150,11 +150,35 @@ def neighbour_list(x, y, kind, Lx, ymin, ymax, cutoff):
     return counts, nbr, order
 
 
-def brute_force_pairs(x, y, Lx, cutoff):
-    """O(N^2) reference for tests: the set of (i, j) pairs closer than cutoff."""
-    dx = x[None, :] - x[:, None]
-    dx = dx - Lx * np.round(dx / Lx)
-    dy = y[None, :] - y[:, None]
-    close = (dx * dx + dy * dy < cutoff * cutoff) & ~np.eye(len(x), dtype=bool)
-    i, j = np.nonzero(close)
-    return set(zip(i.tolist(), j.tolist()))
+@kernel()
+def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
+    """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
+
+    b bounds the change of every pair separation since the list was built at (xref, yref):
+    |d_i - d_j| <= 2 b for the displacements d = r - r_ref of any two particles.  With any
+    common vector c, |d_i - d_j| <= |d_i - c| + |d_j - c|; b is the smaller of max |d| (c = 0)
+    and the half-diagonal of the displacements' bounding box (c its centre), so a flow that
+    carries all particles along (a shear layer over a wall, a film) counts only half the
+    spread of its displacements, not the fastest particle's path.  m = max |r - r_sort|: how
+    far any particle has moved since the particles were last sorted into cell order.
+    """
+    d0 = 0.0
+    m = 0.0
+    xlo = np.inf
+    xhi = -np.inf
+    ylo = np.inf
+    yhi = -np.inf
+    for i in range(x.shape[0]):
+        dx = periodic_dx(x[i] - xref[i], Lx)
+        dy = y[i] - yref[i]
+        d0 = max(d0, dx * dx + dy * dy)
+        xlo = min(xlo, dx)
+        xhi = max(xhi, dx)
+        ylo = min(ylo, dy)
+        yhi = max(yhi, dy)
+        sx = periodic_dx(x[i] - xsort[i], Lx)
+        sy = y[i] - ysort[i]
+        m = max(m, sx * sx + sy * sy)
+    wx = 0.5 * (xhi - xlo)
+    wy = 0.5 * (yhi - ylo)
+    return min(np.sqrt(d0), np.sqrt(wx * wx + wy * wy)), np.sqrt(m)

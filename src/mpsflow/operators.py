@@ -17,9 +17,6 @@ from .neighbours import periodic_dx
 
 LAP_ORIGINAL, LAP_HL, LAP_LS = 0, 1, 2
 GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
-WALLV_ZERO, WALLV_MIRROR = 0, 1
-
-
 @kernel()
 def active_pairs(x, y, kind, start, nbr, re, Lx):
     """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.
@@ -61,7 +58,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
             xi = x[i]
             yi = y[i]
             for k in range(start[i], start[i + 1]):
-                # unsigned: numba adds no negative-index wraparound to each gather (pressure._ONE)
+                # unsigned: numba adds no negative-index wraparound to each gather (sparse.py)
                 j = np.uint64(nbr[k])
                 ddx = periodic_dx(x[j] - xi, Lx)
                 ddy = y[j] - yi
@@ -82,44 +79,6 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
         pnd[i] = sw
         count[i] = p - start[i]
     return start, pend, pj, dx, dy, r, w, f
-
-
-@kernel(parallel=True)
-def particle_number_density(pstart, pend, w, kind, pnd, count):
-    """PND of Eq. 4 and the neighbour count with the Eq. 9 weight (fluid and wall particles)."""
-    for i in prange(pnd.shape[0]):
-        s = 0.0
-        for k in range(pstart[i], pend[i]):
-            s += w[k]
-        pnd[i] = s
-        count[i] = pend[i] - pstart[i]
-
-
-@kernel(inline="always")
-def _wall_value(ui, yi, yj, plane, normal, mode, l0):
-    """Velocity a wall/dummy particle j shows to fluid particle i in the viscous term.
-
-    'zero' (paper): 0.  'mirror': the antisymmetric image across the wall plane, u_j = -(h_j/h_i) u_i
-    with h the distances to the plane (Morris, Fox & Zhu 1997, the paper's ref. [4]); h_i is kept
-    >= l0/2 so a particle near the wall cannot make the image blow up.
-    """
-    if mode == WALLV_ZERO:
-        return 0.0
-    hj, hi = wall_image_heights(yi, yj, plane, normal, l0)
-    return -ui * hj / hi
-
-
-@kernel(inline="always")
-def wall_image_heights(yi, yj, plane, normal, l0):
-    """(h_j, h_i) of the mirrored wall velocity: the distances of wall/dummy particle j and
-    fluid particle i to the wall plane, h_j >= 0 and h_i >= l0/2."""
-    hj = (plane - yj) * normal
-    hi = (yi - plane) * normal
-    if hi < 0.5 * l0:
-        hi = 0.5 * l0
-    if hj < 0.0:
-        hj = 0.0
-    return hj, hi
 
 
 @kernel()
@@ -218,47 +177,6 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
 
 
 @kernel(parallel=True)
-def laplacian_velocity(pstart, pend, pj, c, y, u, v, kind, plane, normal, wall_mode, l0, lu, lv):
-    """Laplacian of the velocity at fluid particles (reference form of the viscous term), with
-    the pair weights c of ``laplacian_weights``.  Wall and dummy particles enter with the
-    velocity of ``_wall_value``.  The solver uses the equivalent sparse form
-    ``pressure.viscous_operator``.
-    """
-    for i in prange(u.shape[0]):
-        lu[i] = 0.0
-        lv[i] = 0.0
-        if kind[i] != FLUID:
-            continue
-        su = 0.0
-        sv = 0.0
-        for k in range(pstart[i], pend[i]):
-            j = pj[k]
-            if kind[j] == FLUID:
-                uj = u[j]
-                vj = v[j]
-            else:
-                uj = _wall_value(u[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-                vj = _wall_value(v[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-            su += (uj - u[i]) * c[k]
-            sv += (vj - v[i]) * c[k]
-        lu[i] = su
-        lv[i] = sv
-
-
-@kernel(parallel=True)
-def laplacian_scalar(pstart, pend, pj, c, phi, kind, out):
-    """Laplacian of a scalar at non-dummy particles with the pair weights c of
-    ``laplacian_weights`` (computed with with_dummy=False; tests and diagnostics)."""
-    for i in prange(phi.shape[0]):
-        s = 0.0
-        for k in range(pstart[i], pend[i]):
-            j = pj[k]
-            if kind[j] != DUMMY:
-                s += (phi[j] - phi[i]) * c[k]
-        out[i] = s
-
-
-@kernel(parallel=True)
 def gradient(pstart, pend, pj, dx, dy, f, phi, kind, d_over_n0, mode, gx, gy):
     """Gradient of a scalar (pressure) at fluid particles, over fluid and wall neighbours.
 
@@ -348,37 +266,3 @@ def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, 
             y[i] += (vn[i] - v[i]) * dt
             u[i] = un[i]
             v[i] = vn[i]
-
-
-@kernel()
-def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
-    """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
-
-    b bounds the change of every pair separation since the list was built at (xref, yref):
-    |d_i - d_j| <= 2 b for the displacements d = r - r_ref of any two particles.  With any
-    common vector c, |d_i - d_j| <= |d_i - c| + |d_j - c|; b is the smaller of max |d| (c = 0)
-    and the half-diagonal of the displacements' bounding box (c its centre), so a flow that
-    carries all particles along (a shear layer over a wall, a film) counts only half the
-    spread of its displacements, not the fastest particle's path.  m = max |r - r_sort|: how
-    far any particle has moved since the particles were last sorted into cell order.
-    """
-    d0 = 0.0
-    m = 0.0
-    xlo = np.inf
-    xhi = -np.inf
-    ylo = np.inf
-    yhi = -np.inf
-    for i in range(x.shape[0]):
-        dx = periodic_dx(x[i] - xref[i], Lx)
-        dy = y[i] - yref[i]
-        d0 = max(d0, dx * dx + dy * dy)
-        xlo = min(xlo, dx)
-        xhi = max(xhi, dx)
-        ylo = min(ylo, dy)
-        yhi = max(yhi, dy)
-        sx = periodic_dx(x[i] - xsort[i], Lx)
-        sy = y[i] - ysort[i]
-        m = max(m, sx * sx + sy * sy)
-    wx = 0.5 * (xhi - xlo)
-    wy = 0.5 * (yhi - ylo)
-    return min(np.sqrt(d0), np.sqrt(wx * wx + wy * wy)), np.sqrt(m)

@@ -5,7 +5,7 @@ One step from (r^n, u^n):
 1. explicit stage: u* = u^n + dt (nu <lap u> + F), the viscous term sub-stepped when the diffusion
    limit is below dt (or solved implicitly); r* = r^n + dt u*;
 2. particle number density n* at r*, free-surface detection (mixed criterion, §2.2.2);
-3. implicit stage: the pressure Poisson equation with the PND-deviation source (``pressure.py``);
+3. implicit stage: the pressure Poisson equation with the PND-deviation source (``ppe.py``);
 4. correction: u^{n+1} = u* - (dt/rho) <grad P>, r^{n+1} = r* - (dt^2/rho) <grad P>;
 5. periodic wrap (§2.2.3) and the health checks.
 
@@ -21,13 +21,13 @@ import time as _time
 
 import numpy as np
 
-from . import boundaries, operators, pressure, stepper
+from . import boundaries, operators, ppe, sparse, stepper, viscosity
 from .cases import Layout, build
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
-from .neighbours import neighbour_list
+from .neighbours import displacement_bounds, neighbour_list
 from .scheme import RunParams, Scheme
 
 
@@ -44,7 +44,7 @@ _LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
         "least_squares": operators.LAP_LS}
 _GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
          "corrected": operators.GRAD_CORRECTED}
-_WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
+_WALLV = {"zero": viscosity.WALLV_ZERO, "mirror": viscosity.WALLV_MIRROR}
 
 # ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
 # Python per step) is used instead of AMG-CG.  Measured with the quadratic initial guess (1 s of
@@ -110,9 +110,9 @@ class Simulation:
         self.count = np.zeros(n)
         self.surface = np.zeros(n, dtype=np.bool_)
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
-        # P^{n-1}, P^{n-2} for the PPE's start (pressure.guess_rows), valid for _guess_avail steps
+        # P^{n-1}, P^{n-2} for the PPE's start (ppe.guess_rows), valid for _guess_avail steps
         self._h1, self._h2 = np.zeros(n), np.zeros(n)
-        self._guess_order = pressure.GUESS_ORDER[s.ppe_initial_guess]
+        self._guess_order = ppe.GUESS_ORDER[s.ppe_initial_guess]
         self._guess_avail = 0
         self._guess_dt = 0.0
         self.fx, self.fy = params.force
@@ -164,26 +164,26 @@ class Simulation:
             self._xsort, self._ysort = self.x.copy(), self.y.copy()
             self.resorts += 1
         self.start, self.nbr = start, nbr
-        # the buffers of the serial explicit Eq. 6 sub-steps (stepper.viscous_stage), with room
+        # the buffers of the serial explicit Eq. 6 sub-steps (viscosity.viscous_stage), with room
         # for the longest row; other steps never read them and get empty ones
-        cap = int(pressure.longest_row(start))
+        cap = int(sparse.longest_row(start))
         kept = (not PARALLEL and self.lap_mode == operators.LAP_ORIGINAL
                 and self.scheme.viscosity == "explicit")
         if self._vgroups is None or (kept and cap > self._vgroups_cap):
             self._vgroups_cap = cap + 4 if kept else 0
             m = int((self.kind == FLUID).sum()) if kept else 0
-            self._vgroups = pressure.viscous_group_buffers(m, self._vgroups_cap)
+            self._vgroups = viscosity.viscous_group_buffers(m, self._vgroups_cap)
         self._xref, self._yref = self.x.copy(), self.y.copy()
         self.rebuilds += 1
         self.timers["neighbours"] += _time.perf_counter() - t0
 
     def _list_upkeep(self):
         """(rebuild, resort) before a step.  The list is rebuilt when two particles may have
-        moved half a skin each relative to one another (``operators.displacement_bounds``),
+        moved half a skin each relative to one another (``neighbours.displacement_bounds``),
         and the particles are sorted again once one has moved ``RESORT_AFTER`` spacings since
         the last sort.  Both follow from the particles' paths alone, and the rows are in index
         order (``neighbours``), so no result depends on when the list is rebuilt."""
-        b, moved = operators.displacement_bounds(self.x, self.y, self._xref, self._yref,
+        b, moved = displacement_bounds(self.x, self.y, self._xref, self._yref,
                                                  self._xsort, self._ysort, self.Lx)
         resort = moved > RESORT_AFTER * self.l0
         return resort or b > 0.5 * self.scheme.skin * self.l0, resort
@@ -212,13 +212,13 @@ class Simulation:
     def _monotone_substeps(self, dt):
         """Sub-steps that keep every forward-Euler sub-step monotone for the particles as they
         are now, with a 10 % margin for their motion within the interval
-        (``pressure.monotone_substeps``)."""
+        (``viscosity.monotone_substeps``)."""
         _, ip, _, a, diag = self.viscous_operator()
-        return pressure.monotone_substeps(1.1 * dt, self.params.nu, ip, a, diag)
+        return viscosity.monotone_substeps(1.1 * dt, self.params.nu, ip, a, diag)
 
     def viscous_operator(self):
-        """The viscous operator at the current positions (``stepper.viscous_matrix``)."""
-        return stepper.viscous_matrix(self.x, self.y, self.kind, self.plane, self.normal,
+        """The viscous operator at the current positions (``viscosity.viscous_matrix``)."""
+        return viscosity.viscous_matrix(self.x, self.y, self.kind, self.plane, self.normal,
                                       self.start, self.nbr, self.re, self.Lx, self.lap_coef,
                                       self.lap_mode, self.wall_mode, self.l0, self.surface)
 
@@ -297,9 +297,9 @@ class Simulation:
              viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
                                        self.normal, *common)
             t1 = _time.perf_counter()
-            sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
+            sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
                                       nrow)
-            key = pressure.row_keys(row, nrow, self.ids)
+            key = ppe.row_keys(row, nrow, self.ids)
             it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
                                           s.ppe_maxiter)
             self._after_ppe(dt, it, res, nrow, vres, viters)
@@ -337,7 +337,7 @@ class Simulation:
         s, prm, b, T = self.scheme, self.params, self._buf, self.timers
         x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
         t0 = _time.perf_counter()
-        vres, viters = stepper.viscous_stage(
+        vres, viters = viscosity.viscous_stage(
             x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
             self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
             self.fy, s.viscosity == "implicit", self.surface, *self._vgroups)
@@ -357,21 +357,21 @@ class Simulation:
         boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
                                 s.surface_beta_pnd, s.surface_beta_count, self.surface)
         t2 = _time.perf_counter()
-        row, nrow = pressure.unknown_rows(kind, self.surface)
+        row, nrow = ppe.unknown_rows(kind, self.surface)
         mixed = s.source == "mixed"
         if mixed:
             operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
-        rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
+        rhs = ppe.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
                                   s.relaxation, mixed, self.mixed_pnd_weight(dt))
-        cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow,
+        cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow,
                                                        self.lc.laplacian_coef,
                                                        s.compressibility * prm.rho / (dt * dt))
         t3 = _time.perf_counter()
-        sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
+        sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
         if self._use_jacobi:
-            it, res = pressure.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+            it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:
-            key = pressure.row_keys(row, nrow, self.ids)
+            key = ppe.row_keys(row, nrow, self.ids)
             it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
                                           s.ppe_maxiter)
         self._after_ppe(dt, it, res, nrow, vres, viters)

@@ -13,8 +13,8 @@ import math
 
 from numba import prange
 
-from . import boundaries, operators, pressure
-from .jit import PARALLEL, kernel
+from . import boundaries, operators, ppe, sparse, viscosity
+from .jit import kernel
 from .kernels import FLUID
 
 
@@ -56,72 +56,15 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
 
 
 @kernel()
-def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-                   l0, surface):
-    """The viscous operator at the current positions (``pressure.viscous_operator``): pairs,
-    Laplacian weights (Eq. 6 straight from the kernel, the others by
-    ``operators.laplacian_weights``) and the sparse form."""
-    if lap_mode == operators.LAP_ORIGINAL:
-        return pressure.viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane,
-                                             normal, wall_mode, l0)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
-                                    lap_mode, l0, True)
-    return pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
-
-
-@kernel()
-def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface, vslots, vmeta, vcols,
-                  vvals):
-    """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
-    relative residual, its total iterations); explicit: (0, nsub).  ``vslots`` .. ``vvals``:
-    the explicit rows' groups kept from the last step (``pressure.viscous_group_buffers``)."""
-    if not implicit:
-        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
-            if PARALLEL:  # a parallel pass, grouped anew
-                fidx, groups, d = pressure.viscous_groups_eq6(
-                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0)
-            else:  # serial: the groups kept from the last step, rows written in place
-                fidx, groups, d = pressure.viscous_groups_eq6_kept(
-                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0,
-                    vslots, vmeta, vcols, vvals)
-        else:
-            fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                                 lap_coef, lap_mode, wall_mode, l0, surface)
-            groups = pressure.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
-        pressure.explicit_viscous_substeps_at(groups, d, u, v, fidx, nu, dt / nsub, nsub, fx, fy)
-        return 0.0, nsub
-    fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                         lap_coef, lap_mode, wall_mode, l0, surface)
-    uf = u[fidx]
-    vf = v[fidx]
-    worst = 0.0
-    iters = 0
-    mcols, mvals = pressure.csr_to_ell(*pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt))
-    for comp in range(2):
-        sol = uf if comp == 0 else vf
-        rhs = sol + dt * (fx if comp == 0 else fy)
-        it, res = pressure.pcg_ell(mcols, mvals, rhs, sol, 1e-12, 1000)
-        iters += it
-        if res > worst:
-            worst = res
-    for r in range(fidx.shape[0]):  # element by element: a fancy-index assignment compiles
-        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 3 s of a cold compile
-        v[fidx[r]] = vf[r]
-    return worst, iters
-
-
-@kernel()
 def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
             l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
             beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
             diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
     """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
-    matrix in ELL form: ``pressure.assemble_ppe_ell``)."""
-    vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
-                                 lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
-                                 surface, vslots, vmeta, vcols, vvals)
+    matrix in ELL form: ``ppe.assemble_ppe_ell``)."""
+    vres, viters = viscosity.viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx,
+                                           lap_coef, lap_mode, wall_mode, l0, nu, dt, nsub, fx,
+                                           fy, implicit, surface, vslots, vmeta, vcols, vvals)
     _move(x, y, u, v, kind, dt)
     ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
                                                          collision, pnd, count)
@@ -131,11 +74,11 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
         ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
                                                              False, pnd, count)
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
-    row, nrow = pressure.unknown_rows(kind, surface)
+    row, nrow = ppe.unknown_rows(kind, surface)
     if mixed:
         operators.divergence(ps, pe, pj, dx, dy, f, u, v, 2.0 / n0, divu)
-    rhs = pressure.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
-    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
+    rhs = ppe.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
+    cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
                                                    diag_extra)
     return (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres, viters)
 
@@ -143,9 +86,9 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
 @kernel()
 def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode,
             gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax):
-    """Pressure to particles (clipped per ``pressure.clip_now``): gradient, corrector, wrap;
+    """Pressure to particles (clipped per ``ppe.clip_now``): gradient, corrector, wrap;
     returns the health check."""
-    pressure.scatter_rows(sol, row, p, pressure.clip_now(clip_mode, surface))
+    ppe.scatter_rows(sol, row, p, ppe.clip_now(clip_mode, surface))
     operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
     _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
     boundaries.wrap_periodic(x, Lx)
@@ -159,7 +102,7 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
                 mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals, rtol,
                 maxiter, clip_mode, grad_mode, gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
     """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
-    (``pressure.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
+    (``ppe.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
     (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, _, rhs, vres,
      viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
@@ -167,8 +110,8 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
                        coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
                        mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta,
                        vcols, vvals)
-    sol = pressure.guess_rows(p, h1, h2, guess_order, row, nrow)
-    it, res = pressure.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
+    sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
+    it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, 0
     bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, 2.0 / n0,

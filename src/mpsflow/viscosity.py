@@ -1,154 +1,51 @@
-"""The pressure Poisson equation (paper §2.3) and the linear solver.
+"""The viscous term of the explicit stage (paper §2.3, the Laplacian of Eq. 6): its operator,
+the explicit sub-steps and the implicit solve.
 
-The PPE of particle i (fluid or wall, not on the free surface) is
-
-    c sum_j w_ij (P_i - P_j) + (alpha rho / dt^2) P_i = rho * s_i,      c = 2d / (n0 lambda),
-
-i.e. -(1/rho) <lap P>_i + (alpha/dt^2) P_i = s_i, the Laplacian of Eq. 6.  Surface neighbours are
-Dirichlet P = 0 (they drop out of the row), dummy neighbours carry no pressure.  alpha is the
-compressibility (1/Pa): with it the closed channel's system is non-singular.  The source is
-
-    'pnd'   s_i = gamma (n*_i - n0) / (n0 dt^2)                                   (§2.3)
-    'mixed' s_i = -div(u*)_i / dt + gamma' (n*_i - n0) / (n0 dt^2)   (Tanaka & Masunaga 2010)
-
-The matrix is symmetric positive definite; it is assembled as CSR arrays in numba (each row owned
-by one particle) and solved by a Jacobi-preconditioned conjugate gradient in numba, warm-started
-from the previous pressure.  The solver kernels are serial (same result on any number of threads;
-at these sizes a parallel launch costs more than it saves), and ``linsolve.py`` adds an algebraic
-multigrid preconditioner.
+The velocity Laplacian at the fluid particles is a sparse operator on their velocities (a row per
+fluid particle over its fluid neighbours, and a diagonal into which the wall and dummy neighbours
+are folded: §2.2.1, 'zero' or 'mirror' wall velocity).  It is built once per step at the current
+positions, from the Verlet list straight for Eq. 6 (``viscous_operator_eq6``) or from the pair
+weights of ``operators.laplacian_weights`` for the other Laplacians (``viscous_operator``).
+``viscous_stage`` applies it: u* = u^n + dt (nu <lap u> + F), by forward-Euler sub-steps on the
+rows grouped by width (each width with a kernel compiled for it) or by CG on I - nu dt <lap>.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import prange
 
-from .jit import kernel, madd_pair
-from .kernels import DUMMY, FLUID
+from . import operators
+from .jit import PARALLEL, cached_kernel, kernel, madd_pair
+from .kernels import FLUID
 from .neighbours import periodic_dx
-from .operators import WALLV_ZERO, wall_image_heights
+from .sparse import csr_to_ell, longest_row, pcg_ell
 
-#: Gathered indices (a neighbour's column, ``x[cols[k]]``) are cast to unsigned in the hot
-#: loops: numba wraps a signed index around (x[-1] is the last element), which costs three
-#: instructions per gathered element, and the compiler cannot prove a loaded index is >= 0.
-#: Indices here are never negative, so the cast changes no result: the viscous sub-steps ran
-#: 11.5 -> 9.0 ns per row of 16 in a microbenchmark (``benchmarks/README.md``).
+
+#: Unsigned 1 and 2 for the sub-steps' interleaved indices (see ``sparse.py`` on unsigned
+#: gathers).
 _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
-
-@kernel()
-def unknown_rows(kind, surface):
-    """Row index of each particle in the PPE (-1: dummy or surface, P = 0)."""
-    n = kind.shape[0]
-    row = np.full(n, -1, dtype=np.int64)
-    m = 0
-    for i in range(n):
-        if kind[i] != DUMMY and not surface[i]:
-            row[i] = m
-            m += 1
-    return row, m
-
-
-@kernel()
-def row_owner(row, nrow):
-    """The particle of each PPE row."""
-    owner = np.empty(nrow, dtype=np.int64)
-    for i in range(row.shape[0]):
-        if row[i] >= 0:
-            owner[row[i]] = i
-    return owner
-
-
-@kernel()
-def row_keys(row, nrow, ids):
-    """``ids`` of the particle of each PPE row (``ids[row_owner(row, nrow)]``)."""
-    key = np.empty(nrow, dtype=ids.dtype)
-    for i in range(row.shape[0]):
-        if row[i] >= 0:
-            key[row[i]] = ids[i]
-    return key
-
-
-@kernel()
-def assemble_ppe(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
-    """CSR arrays (indptr, indices, data) of the PPE matrix; the diagonal is stored first
-    (``ell_to_csr`` of ``assemble_ppe_ell``: tests, AMG setups)."""
-    return ell_to_csr(*assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra))
-
-
-@kernel(parallel=True)
-def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
-    """The PPE matrix in ELL form: (cols, vals, counts), row ri (particle i) = the diagonal
-    diag_extra + sum coef w_ij over non-dummy neighbours, then -coef w_ij per neighbour that is
-    an unknown, in pair order; rows of the width of the longest, padding pointing at the row
-    itself with value 0; ``counts`` the entries of each row.
-
-    The rows are written in one pass into arrays as wide as a row could be (1 + its pairs).
-    That is the width of the longest row whenever a row with the most pairs has only unknowns
-    for neighbours (41 of 48 checks of the 0.2 and 1 mm runs at 15 deg); otherwise the arrays
-    are copied narrower.  A pass that counted the entries first cost 15 of the 53 ns per
-    particle of the assembly (the paper case)."""
-    owner = row_owner(row, nrow)
-    wmax = 1
-    for ri in range(nrow):
-        i = owner[ri]
-        if 1 + pend[i] - pstart[i] > wmax:
-            wmax = 1 + pend[i] - pstart[i]
-    cols = np.empty((nrow, wmax), dtype=np.int32)
-    vals = np.empty((nrow, wmax), dtype=np.float64)
-    counts = np.empty(nrow, dtype=np.int64)
-    for ri in prange(nrow):
-        i = owner[ri]
-        q = 1
-        diag = diag_extra
-        for k in range(pstart[i], pend[i]):
-            j = np.uint64(pj[k])
-            if kind[j] == DUMMY:
-                continue
-            a = coef * w[k]
-            diag += a
-            if row[j] >= 0:
-                cols[ri, q] = row[j]
-                vals[ri, q] = -a
-                q += 1
-        cols[ri, 0] = ri
-        vals[ri, 0] = diag
-        counts[ri] = q
-        for t in range(q, wmax):
-            cols[ri, t] = ri
-            vals[ri, t] = 0.0
-    width = 1
-    for ri in range(nrow):
-        if counts[ri] > width:
-            width = counts[ri]
-    if width == wmax:
-        return cols, vals, counts
-    first = np.arange(nrow) * wmax  # the rows as they stand, repacked at their own width
-    narrow_cols, narrow_vals = _pack_ell(cols.reshape(-1), vals.reshape(-1), first, counts)
-    return narrow_cols, narrow_vals, counts
-
-
-@kernel()
-def ell_to_csr(cols, vals, counts):
-    """CSR (indptr, indices, data) of ELL rows holding ``counts`` entries each (the inverse of
-    ``csr_to_ell``)."""
-    n = counts.shape[0]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    for r in range(n):
-        indptr[r + 1] = indptr[r] + counts[r]
-    indices = np.empty(indptr[n], dtype=np.int32)
-    data = np.empty(indptr[n], dtype=np.float64)
-    for r in range(n):
-        for k in range(counts[r]):
-            indices[indptr[r] + k] = cols[r, k]
-            data[indptr[r] + k] = vals[r, k]
-    return indptr, indices, data
+WALLV_ZERO, WALLV_MIRROR = 0, 1
 
 
 @kernel(inline="always")
-def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
+def wall_image_heights(yi, yj, plane, normal, l0):
+    """(h_j, h_i) of the mirrored wall velocity: the distances of wall/dummy particle j and
+    fluid particle i to the wall plane, h_j >= 0 and h_i >= l0/2."""
+    hj = (plane - yj) * normal
+    hi = (yi - plane) * normal
+    if hi < 0.5 * l0:
+        hi = 0.5 * l0
+    if hj < 0.0:
+        hj = 0.0
+    return hj, hi
+
+
+@kernel(inline="always")
+def wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
     """A wall/dummy neighbour's part of diag: 0 for 'zero' (u_j = 0), else the mirrored image
-    u_j = -(h_j/h_i) u_i (``operators._wall_value``) folded in."""
+    u_j = -(h_j/h_i) u_i (``reference.laplacian_velocity``) folded in."""
     if wall_mode == WALLV_ZERO:
         return 0.0
     hj, hi = wall_image_heights(yi, yj, plane, normal, l0)
@@ -156,7 +53,7 @@ def _wall_diag(wk, yi, yj, plane, normal, wall_mode, l0):
 
 
 @kernel()
-def _fluid_rows(kind):
+def fluid_rows(kind):
     n = kind.shape[0]
     row = np.full(n, -1, dtype=np.int64)
     m = 0
@@ -184,7 +81,7 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
     per step and reused by every viscous sub-step (positions do not move between them).
     ``viscous_operator_eq6`` builds the Eq. 6 operator straight from the Verlet list.
     """
-    row, fidx = _fluid_rows(kind)
+    row, fidx = fluid_rows(kind)
     m = fidx.shape[0]
     rowlen = np.zeros(m + 1, dtype=np.int64)
     for rr in prange(m):
@@ -212,19 +109,9 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
                 a[q] = wk
                 q += 1
             else:
-                d += _wall_diag(wk, y[i], y[j], plane[j], normal[j], wall_mode, l0)
+                d += wall_diag(wk, y[i], y[j], plane[j], normal[j], wall_mode, l0)
         diag[rr] = d
     return fidx, rowlen, indices, a, diag
-
-
-@kernel()
-def longest_row(start):
-    """Entries of the longest row of the CSR neighbour list with row starts ``start``."""
-    longest = 0
-    for i in range(start.shape[0] - 1):
-        if start[i + 1] - start[i] > longest:
-            longest = start[i + 1] - start[i]
-    return longest
 
 
 @kernel(inline="always", error_model="numpy")
@@ -250,7 +137,7 @@ def _eq6_row(i, x, y, kind, start, nbr, re, re2, Lx, scale, plane, normal, wall_
                 vals[b + q] = wk
                 q += 1
             else:
-                d += _wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
+                d += wall_diag(wk, yi, y[j], plane[j], normal[j], wall_mode, l0)
     return q, d
 
 
@@ -259,7 +146,7 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
     """The pass shared by ``viscous_operator_eq6`` and ``viscous_groups_eq6``: each fluid row's
     pairs r < re from the Verlet list, in a row of fixed capacity ``cap`` (tcol, tval, count),
     and diag.  ``error_model="numpy"`` as in ``operators.pair_geometry`` (13 % of this pass)."""
-    row, fidx = _fluid_rows(kind)
+    row, fidx = fluid_rows(kind)
     m = fidx.shape[0]
     re2 = re * re
     cap = max(longest_row(start), 1)
@@ -335,7 +222,7 @@ def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mo
     in increasing order, so those are written afterwards) or into the free places after the
     group; one whose count changed is then copied to its own place in the last third.  That
     order is what makes this serial.  Returns (fidx, count, diag, rows that changed width)."""
-    row, fidx = _fluid_rows(kind)
+    row, fidx = fluid_rows(kind)
     m = fidx.shape[0]
     G = (meta.shape[0] - 2) // 3
     cap = G - 2
@@ -459,37 +346,6 @@ def viscous_groups_eq6_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal
 
 
 @kernel()
-def csr_to_ell(indptr, indices, data):
-    """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
-    the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
-    the compiler vectorise the row sums (about 2x faster than CSR here)."""
-    return _pack_ell(indices, data, indptr[:-1], indptr[1:] - indptr[:-1])
-
-
-@kernel()
-def _pack_ell(col_src, val_src, first, count):
-    """ELL arrays (n, W) of rows i = the ``count[i]`` entries from ``first[i]`` on, W the longest
-    row; padding points at the row itself with a zero value."""
-    n = first.shape[0]
-    width = 1
-    for i in range(n):
-        if count[i] > width:
-            width = count[i]
-    cols = np.empty((n, width), dtype=np.int32)
-    vals = np.zeros((n, width))
-    for i in range(n):
-        k0 = first[i]
-        m = count[i]
-        for k in range(width):
-            if k < m:
-                cols[i, k] = col_src[k0 + k]
-                vals[i, k] = val_src[k0 + k]
-            else:
-                cols[i, k] = i
-    return cols, vals
-
-
-@kernel()
 def monotone_substeps(dt, nu, indptr, a, diag):
     """Fewest forward-Euler sub-steps of dt for which every sub-step is a convex combination of
     neighbour velocities (1 - dts nu diag_r >= 0 in every row): the discrete maximum principle,
@@ -515,7 +371,7 @@ def width_groups(col_src, val_src, first, count):
     ``rows[row_start[g]:row_start[g + 1]]`` (in increasing order), each of exactly ``width[g]``
     entries, stored one row after the other in ``cols`` / ``vals`` from ``entry_start[g]`` on;
     row i's entries are the ``count[i]`` from ``first[i]`` on, in their order.  Unlike the
-    padded ELL form (``_pack_ell``) no row carries padding: in the paper's runs rows hold 9-16
+    padded ELL form (``sparse.pack_ell``) no row carries padding: in the paper's runs rows hold 9-16
     fluid neighbours, 13.8 on average against the 16 of the longest."""
     n = count.shape[0]
     ng, width, row_start, entry_start, slot = _group_layout(count, 0)
@@ -570,31 +426,6 @@ def explicit_viscous_substeps_at(groups, diag, u, v, fidx, nu, dts, nsub, fx, fy
         v[fidx[r]] = cur[2 * r + 1]
 
 
-@kernel()
-def explicit_viscous_substeps(cols, vals, diag, uf, vf, nu, dts, nsub, fx, fy):
-    """``explicit_viscous_substeps_grouped`` with the operator in padded ELL form (cols, vals:
-    ``csr_to_ell`` of ``viscous_operator``'s arrays): every row at the full width, the padding
-    adding zeros."""
-    m, w = cols.shape
-    first = np.arange(m) * w
-    count = np.full(m, w, dtype=np.int64)
-    groups = width_groups(cols.reshape(-1), vals.reshape(-1), first, count)
-    explicit_viscous_substeps_grouped(groups, diag, uf, vf, nu, dts, nsub, fx, fy)
-
-
-def cached_kernel(py_func, name, **flags):
-    """``jit.kernel`` of a factory-made function, renamed ``name`` first.
-
-    numba names a kernel's cache index file by qualname and line, so kernels made by one
-    factory would share an index.  That is unsafe: two processes compiling on a cold cache
-    (``snakemake -j2``) can each give a different kernel the same entry number, and the index
-    then maps a kernel to another's machine code (a segfault in CI: the viscous sub-steps of
-    one row width running another width's code).  A name of its own gives each kernel an index
-    of its own (``tests/test_pressure.py::test_every_cached_kernel_has_a_cache_index_of_its_own``).
-    """
-    return kernel(name=name, **flags)(py_func)
-
-
 def _make_viscous_substep(width):
     """One forward-Euler sub-step of the rows ``rows`` (``width`` entries each, stored one row
     after the other in ``cols`` / ``vals``: a group of ``width_groups``), the two velocity
@@ -628,7 +459,10 @@ def _make_viscous_substep(width):
 #: lattice neighbours and rows of 9-16 in the paper's runs (fewer at a free surface); other
 #: widths use the generic kernel.
 SUBSTEP_WIDTHS = (8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20)
+
+
 _sub_generic = _make_viscous_substep(None)
+
 (_sub8, _sub9, _sub10, _sub11, _sub12, _sub13, _sub14, _sub15, _sub16, _sub17, _sub18, _sub19,
  _sub20) = (_make_viscous_substep(w) for w in SUBSTEP_WIDTHS)
 
@@ -689,156 +523,57 @@ def implicit_viscous_matrix(indptr, indices, a, diag, s):
 
 
 @kernel()
-def _spmv(indptr, indices, data, xv, out):
-    for r in range(indptr.shape[0] - 1):
-        s = 0.0
-        for k in range(indptr[r], indptr[r + 1]):
-            s += data[k] * xv[np.uint64(indices[k])]
-        out[r] = s
-
-
-def _make_ell_product(fastmath):
-    """out = A xv on ELL rows.  ``fastmath`` False: each row summed in stored order (the CSR
-    order, then the padding's zeros), the CSR product to the last bit and some 30 % faster
-    (``_spmv_ell``: Jacobi-CG); True: sums reassociated (``ell_product_fast``: the AMG path)."""
-
-    def product(cols, vals, xv, out):
-        n, width = cols.shape
-        for r in range(n):
-            s = 0.0
-            for k in range(width):
-                s += vals[r, k] * xv[np.uint64(cols[r, k])]
-            out[r] = s
-
-    return cached_kernel(product, "ell_product_fast" if fastmath else "ell_product_exact",
-                         fastmath=fastmath)
-
-
-_spmv_ell = _make_ell_product(False)
-ell_product_fast = _make_ell_product(True)
+def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
+                   l0, surface):
+    """The viscous operator at the current positions (``viscous_operator``): pairs,
+    Laplacian weights (Eq. 6 straight from the kernel, the others by
+    ``operators.laplacian_weights``) and the sparse form."""
+    if lap_mode == operators.LAP_ORIGINAL:
+        return viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal,
+                                    wall_mode, l0)
+    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
+                                    lap_mode, l0, True)
+    return viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
 
 
 @kernel()
-def _dot(a, b):
-    s = 0.0
-    for k in range(a.shape[0]):
-        s += a[k] * b[k]
-    return s
-
-
-@kernel()
-def pcg_ell(cols, vals, b, x, rtol, maxiter):
-    """Jacobi-preconditioned CG for the SPD system A x = b in ELL form (``assemble_ppe_ell``,
-    diagonal first), starting from ``x`` (in place).
-
-    Stops when ||r|| <= rtol ||b||.  Returns (iterations, relative residual); iterations ==
-    maxiter with a residual above rtol means no convergence (the caller decides).
-    """
-    n = b.shape[0]
-    bnorm = np.sqrt(_dot(b, b))
-    if bnorm == 0.0:
-        x[:] = 0.0
-        return 0, 0.0
-    inv_diag = np.empty(n)
-    for r in range(n):
-        inv_diag[r] = 1.0 / vals[r, 0]
-    r_ = np.empty(n)
-    _spmv_ell(cols, vals, x, r_)
-    for k in range(n):
-        r_[k] = b[k] - r_[k]
-    rnorm = np.sqrt(_dot(r_, r_))
-    if rnorm <= rtol * bnorm:
-        return 0, rnorm / bnorm
-    z = r_ * inv_diag
-    p = z.copy()
-    q = np.empty(n)
-    rz = _dot(r_, z)
-    it = 0
-    while it < maxiter:
-        it += 1
-        _spmv_ell(cols, vals, p, q)
-        alpha = rz / _dot(p, q)
-        for k in range(n):
-            x[k] += alpha * p[k]
-            r_[k] -= alpha * q[k]
-        rnorm = np.sqrt(_dot(r_, r_))
-        if rnorm <= rtol * bnorm:
-            break
-        for k in range(n):
-            z[k] = r_[k] * inv_diag[k]
-        rz_new = _dot(r_, z)
-        beta = rz_new / rz
-        rz = rz_new
-        for k in range(n):
-            p[k] = z[k] + beta * p[k]
-    return it, rnorm / bnorm
-
-
-@kernel(parallel=True)
-def ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma):
-    """Right-hand side rho * s_i of the PPE rows (see the module docstring)."""
-    b = np.zeros(nrow)
-    for i in prange(pnd.shape[0]):
-        r = row[i]
-        if r < 0:
-            continue
-        dev = (pnd[i] - n0) / n0
-        if mixed:
-            b[r] = rho * (-divu[i] / dt + mixed_gamma * dev / (dt * dt))
+def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
+                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface, vslots, vmeta, vcols,
+                  vvals):
+    """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
+    relative residual, its total iterations); explicit: (0, nsub).  ``vslots`` .. ``vvals``:
+    the explicit rows' groups kept from the last step (``viscous_group_buffers``)."""
+    if not implicit:
+        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
+            if PARALLEL:  # a parallel pass, grouped anew
+                fidx, groups, d = viscous_groups_eq6(
+                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0)
+            else:  # serial: the groups kept from the last step, rows written in place
+                fidx, groups, d = viscous_groups_eq6_kept(
+                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0,
+                    vslots, vmeta, vcols, vvals)
         else:
-            b[r] = rho * gamma * dev / (dt * dt)
-    return b
-
-
-#: ``Scheme.ppe_initial_guess`` -> the degree of the extrapolation in time
-GUESS_ORDER = {"previous": 0, "linear": 1, "quadratic": 2}
-
-
-@kernel()
-def guess_rows(p, h1, h2, order, row, nrow):
-    """The CG start of each PPE row: the pressure extrapolated in time from the last steps,
-    then the history shifted (h2 <- h1 <- p, in place).
-
-    ``p`` is P^n, ``h1`` and ``h2`` P^{n-1} and P^{n-2} at the same dt; ``order`` 0 starts from
-    P^n, 1 from 2 P^n - P^{n-1}, 2 from 3 P^n - 3 P^{n-1} + P^{n-2} (the polynomial through the
-    last order + 1 steps).  Only the start changes: the solve still stops at the same relative
-    residual.  The pressure field moves smoothly from step to step (a particle moves some 1e-3
-    l0 per step here), so the extrapolation is close: measured over 4000 steps of the 0.2 mm
-    channel at 2 deg, AMG-CG iterations per step 7.0 -> 4.1 (linear) -> 2.9 (quadratic)."""
-    out = np.zeros(nrow)
-    for i in range(p.shape[0]):
-        r = row[i]
-        if r >= 0:
-            if order == 0:
-                out[r] = p[i]
-            elif order == 1:
-                out[r] = 2.0 * p[i] - h1[i]
-            else:
-                out[r] = 3.0 * p[i] - 3.0 * h1[i] + h2[i]
-        h2[i] = h1[i]
-        h1[i] = p[i]
-    return out
-
-
-@kernel()
-def clip_now(mode, surface):
-    """Whether this step clips negative pressures: mode 1 'always', 0 'never', 2 'free_surface'
-    (only if some particle is on the free surface, the P = 0 reference)."""
-    if mode == 1:
-        return True
-    if mode == 2:
-        for i in range(surface.shape[0]):
-            if surface[i]:
-                return True
-    return False
-
-
-@kernel()
-def scatter_rows(sol, row, p, clip):
-    for i in range(p.shape[0]):
-        r = row[i]
-        if r < 0:
-            p[i] = 0.0
-        else:
-            val = sol[r]
-            p[i] = 0.0 if (clip and val < 0.0) else val
+            fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
+                                                 lap_coef, lap_mode, wall_mode, l0, surface)
+            groups = width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
+        explicit_viscous_substeps_at(groups, d, u, v, fidx, nu, dt / nsub, nsub, fx, fy)
+        return 0.0, nsub
+    fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
+                                         lap_coef, lap_mode, wall_mode, l0, surface)
+    uf = u[fidx]
+    vf = v[fidx]
+    worst = 0.0
+    iters = 0
+    mcols, mvals = csr_to_ell(*implicit_viscous_matrix(ip, ind, a, d, nu * dt))
+    for comp in range(2):
+        sol = uf if comp == 0 else vf
+        rhs = sol + dt * (fx if comp == 0 else fy)
+        it, res = pcg_ell(mcols, mvals, rhs, sol, 1e-12, 1000)
+        iters += it
+        if res > worst:
+            worst = res
+    for r in range(fidx.shape[0]):  # element by element: a fancy-index assignment compiles
+        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 3 s of a cold compile
+        v[fidx[r]] = vf[r]
+    return worst, iters
