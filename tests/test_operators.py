@@ -23,7 +23,7 @@ def test_gradient_of_linear_field_on_lattice(lattice, mode):
     b = -2.0
     phi = b * L.y + 7.0  # linear in y (a linear x-part would jump at the periodic boundary)
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0, mode,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef, mode,
                        gx, gy)
     # for 'pmin' the P_i - P_min term multiplies sum r_ij w / r^2, which vanishes on the lattice
     np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
@@ -34,12 +34,12 @@ def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
     L = jittered
     phi = 5.0 * L.y - 1.0
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef,
                        operators.GRAD_CORRECTED, gx, gy)
     np.testing.assert_allclose(gy[L.interior], 5.0, rtol=1e-10)
     np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-9)
     # ... while Eq. 5 as printed is not (this is what makes the corrected gradient worth having)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef,
                        operators.GRAD_PAPER, gx, gy)
     assert np.abs(gy[L.interior] - 5.0).max() > 0.05
 
@@ -91,7 +91,7 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
     u = np.zeros(L.x.size)
     v = 4.0 * L.y
     out = np.zeros(L.x.size)
-    operators.divergence(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, u, v, 2.0 / L.lc.n0, out)
+    operators.divergence(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, u, v, L.lc.gradient_coef, out)
     np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
 
 

@@ -5,7 +5,7 @@ import scipy.sparse as sp
 from mpsflow import operators, ppe, reference, sparse, viscosity
 from mpsflow.kernels import FLUID
 from mpsflow.linsolve import AMGSolver
-from mpsflow.scheme import RunParams, Scheme
+from mpsflow.scheme import PPE_GUESSES, RunParams, Scheme
 from mpsflow.solver import Simulation
 
 
@@ -415,8 +415,9 @@ def test_clip_modes():
     from mpsflow.scheme import ConfigError
 
     surf, none = np.array([0, 1, 0], dtype=np.bool_), np.zeros(3, dtype=np.bool_)
-    assert ppe.clip_now(2, surf) and not ppe.clip_now(2, none)
-    assert ppe.clip_now(1, none) and not ppe.clip_now(0, surf)
+    assert ppe.clip_now(ppe.CLIP_FREE_SURFACE, surf)
+    assert not ppe.clip_now(ppe.CLIP_FREE_SURFACE, none)
+    assert ppe.clip_now(ppe.CLIP_ALWAYS, none) and not ppe.clip_now(ppe.CLIP_NEVER, surf)
     assert Scheme().clip_negative_pressure == "free_surface"
     assert Scheme.from_dict({"clip_negative_pressure": True}).clip_negative_pressure == "always"
     assert Scheme.from_dict({"clip_negative_pressure": "false"}).clip_negative_pressure == "never"
@@ -424,11 +425,11 @@ def test_clip_modes():
         Scheme.from_dict({"clip_negative_pressure": "sometimes"})
     p = np.array([5.0, 5.0, 5.0])
     ppe.scatter_rows(np.array([-1.0, 2.0]), np.array([0, -1, 1]), p,
-                          ppe.clip_now(2, surf))
+                     ppe.clip_now(ppe.CLIP_FREE_SURFACE, surf))
     assert np.array_equal(p, [0.0, 0.0, 2.0])
 
 
-@pytest.mark.parametrize("name,order", sorted(ppe.GUESS_ORDER.items()))
+@pytest.mark.parametrize("name,order", sorted(PPE_GUESSES.items()))
 def test_initial_guess_extrapolates_polynomials_in_time_exactly(name, order):
     """guess_rows: the degree-``order`` extrapolation is exact for a pressure that is a
     polynomial of that degree in time (and not for one degree more), and shifts the history."""

@@ -15,9 +15,7 @@ import numpy as np
 from . import operators, reference
 from .kernels import FLUID, LatticeConstants
 from .neighbours import neighbour_list
-
-GRADIENT_MODES = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
-                  "corrected": operators.GRAD_CORRECTED}
+from .scheme import GRADIENTS, LAPLACIANS
 
 
 def sheared_lattice(shift: float, l0: float = 1e-3, nx: int = 12, ny: int = 12,
@@ -39,7 +37,7 @@ def sheared_lattice(shift: float, l0: float = 1e-3, nx: int = 12, ny: int = 12,
 def washboard_force(gradient: str, shifts, g_normal: float = 9.81, rho: float = 1000.0,
                     l0: float = 1e-3, re_factor: float = 2.1, pattern: str = "shear"):
     """x-force per unit mass (m/s2) on an interior particle of an even row, for each shift."""
-    mode = GRADIENT_MODES[gradient]
+    mode = GRADIENTS[gradient]
     lc = LatticeConstants(l0, re_factor)
     out = []
     for s in np.atleast_1d(shifts):
@@ -50,14 +48,10 @@ def washboard_force(gradient: str, shifts, g_normal: float = 9.81, rho: float = 
         p = rho * g_normal * (y.max() - y)
         gx = np.zeros(x.size)
         gy = np.zeros(x.size)
-        operators.gradient(ps, pe, pj, dx, dy, f, p, kind, 2.0 / lc.n0, mode, gx, gy)
+        operators.gradient(ps, pe, pj, dx, dy, f, p, kind, lc.gradient_coef, mode, gx, gy)
         i = int(np.argmin(np.abs(y - 6 * l0) + np.abs(x - 5.5 * l0)))  # an interior, even row
         out.append(-gx[i] / rho)
     return np.asarray(out)
-
-
-LAPLACIAN_MODES = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
-                   "least_squares": operators.LAP_LS}
 
 
 def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor: float = 2.1):
@@ -66,9 +60,9 @@ def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor:
     1 is exact.  Averaged over the shift it is the factor by which the viscous term, hence the
     viscosity, is misread while the layers slide: below 1 the flow runs fast.
     """
-    mode = LAPLACIAN_MODES[laplacian]
+    mode = LAPLACIANS[laplacian]
     lc = LatticeConstants(l0, re_factor)
-    coef = lc.hl_coef if laplacian == "khayyer_gotoh" else lc.laplacian_coef
+    coef = lc.viscous_coef(laplacian)
     out = []
     for s in np.atleast_1d(shifts):
         x, y, Lx = sheared_lattice(float(s), l0)

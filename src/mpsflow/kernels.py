@@ -77,5 +77,15 @@ class LatticeConstants:
         """2d / (n0 lambda), the prefactor of Eq. 6."""
         return 2 * self.dim / (self.n0 * self.lam)
 
+    @property
+    def gradient_coef(self):
+        """d / n0, the prefactor of the gradient (Eq. 5) and of the divergence."""
+        return self.dim / self.n0
+
+    def viscous_coef(self, laplacian: str):
+        """The prefactor of ``Scheme.laplacian`` = ``laplacian`` in the viscous term: ``hl_coef``
+        for 'khayyer_gotoh', else that of Eq. 6 (the least-squares weights fall back to Eq. 6)."""
+        return self.hl_coef if laplacian == "khayyer_gotoh" else self.laplacian_coef
+
     def as_dict(self):
         return {"n0": self.n0, "lambda": self.lam, "count0": self.count0, "re": self.re}

@@ -14,9 +14,12 @@ from numba import prange
 from .jit import kernel
 from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
+from .scheme import GRADIENTS, LAPLACIANS
 
-LAP_ORIGINAL, LAP_HL, LAP_LS = 0, 1, 2
-GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
+#: ``Scheme.laplacian`` and ``Scheme.gradient`` as the kernels see them (``scheme.CODES``)
+LAP_ORIGINAL, LAP_HL, LAP_LS = (LAPLACIANS[k] for k in ("original", "khayyer_gotoh",
+                                                        "least_squares"))
+GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = (GRADIENTS[k] for k in ("pmin", "paper", "corrected"))
 @kernel()
 def active_pairs(x, y, kind, start, nbr, re, Lx):
     """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.

@@ -24,6 +24,7 @@ from numba import prange
 
 from .jit import kernel
 from .kernels import DUMMY
+from .scheme import CLIPS
 from .sparse import ell_to_csr, pack_ell
 
 
@@ -128,10 +129,6 @@ def ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma):
     return b
 
 
-#: ``Scheme.ppe_initial_guess`` -> the degree of the extrapolation in time
-GUESS_ORDER = {"previous": 0, "linear": 1, "quadratic": 2}
-
-
 @kernel()
 def guess_rows(p, h1, h2, order, row, nrow):
     """The CG start of each PPE row: the pressure extrapolated in time from the last steps,
@@ -158,13 +155,19 @@ def guess_rows(p, h1, h2, order, row, nrow):
     return out
 
 
+#: ``Scheme.clip_negative_pressure`` as the kernels see it (``scheme.CODES``)
+CLIP_NEVER, CLIP_ALWAYS, CLIP_FREE_SURFACE = (CLIPS[k] for k in ("never", "always",
+                                                                 "free_surface"))
+
+
 @kernel()
 def clip_now(mode, surface):
-    """Whether this step clips negative pressures: mode 1 'always', 0 'never', 2 'free_surface'
-    (only if some particle is on the free surface, the P = 0 reference)."""
-    if mode == 1:
+    """Whether this step clips negative pressures: always (``CLIP_ALWAYS``), never
+    (``CLIP_NEVER``), or only if some particle is on the free surface, the P = 0 reference
+    (``CLIP_FREE_SURFACE``)."""
+    if mode == CLIP_ALWAYS:
         return True
-    if mode == 2:
+    if mode == CLIP_FREE_SURFACE:
         for i in range(surface.shape[0]):
             if surface[i]:
                 return True

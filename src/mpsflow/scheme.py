@@ -119,16 +119,24 @@ class _Options:
         return type(self).from_dict(merged)
 
 
-GRADIENTS = ("pmin", "paper", "corrected")
+#: The choices of the options the compiled kernels branch on, each with the integer that selects
+#: it there: the one encoding of each option (``Scheme.code``; the kernels' named constants,
+#: e.g. ``operators.GRAD_PMIN``, are read from these maps).
+GRADIENTS = {"pmin": 0, "paper": 1, "corrected": 2}
+LAPLACIANS = {"original": 0, "khayyer_gotoh": 1, "least_squares": 2}
+WALL_VELOCITIES = {"zero": 0, "mirror": 1}
+CLIPS = {"free_surface": 2, "never": 0, "always": 1}
+#: ppe_initial_guess: the degree of the extrapolation in time (``ppe.guess_rows``)
+PPE_GUESSES = {"previous": 0, "linear": 1, "quadratic": 2}
+#: The options whose choice reaches the kernels as an integer, and their encodings.
+CODES = {"gradient": GRADIENTS, "laplacian": LAPLACIANS, "wall_velocity": WALL_VELOCITIES,
+         "clip_negative_pressure": CLIPS, "ppe_initial_guess": PPE_GUESSES}
+#: Options the solver reads as a choice in Python (a flag or a code path), not as a code.
 VISCOSITIES = ("explicit", "implicit")
 SOURCES = ("pnd", "mixed")
-CLIPS = ("free_surface", "never", "always")
-#: earlier boolean spellings of clip_negative_pressure
-_CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "never"}
-LAPLACIANS = ("original", "khayyer_gotoh", "least_squares")
-WALL_VELOCITIES = ("zero", "mirror")
 PPE_SOLVERS = ("auto", "amg", "jacobi")
-PPE_GUESSES = ("previous", "linear", "quadratic")
+#: boolean spellings of clip_negative_pressure
+_CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "never"}
 
 
 @dataclass(frozen=True)
@@ -257,6 +265,11 @@ class Scheme(_Options):
         if isinstance(self.step_retries, bool) or not isinstance(self.step_retries, int) or \
                 not 0 <= self.step_retries <= 20:
             raise ConfigError(f"step_retries={self.step_retries!r} must be an integer in 0..20")
+
+    def code(self, option: str) -> int:
+        """The integer that selects this scheme's choice of ``option`` (a key of ``CODES``) in
+        the compiled kernels."""
+        return CODES[option][getattr(self, option)]
 
 
 #: Named option sets.  'paper': the paper's simulator lineage (the defaults).  'consistent': the

@@ -40,12 +40,6 @@ class StepRejected(SimulationError):
     the caller may retry with a shorter dt (``Simulation.run`` does)."""
 
 
-_LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
-        "least_squares": operators.LAP_LS}
-_GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
-         "corrected": operators.GRAD_CORRECTED}
-_WALLV = {"zero": viscosity.WALLV_ZERO, "mirror": viscosity.WALLV_MIRROR}
-
 # ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
 # Python per step) is used instead of AMG-CG.  Measured with the quadratic initial guess (1 s of
 # each run, dt = 1e-4 s, wall time Jacobi vs AMG, CG iterations per step): 0.5 mm (~600
@@ -112,16 +106,16 @@ class Simulation:
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
         # P^{n-1}, P^{n-2} for the PPE's start (ppe.guess_rows), valid for _guess_avail steps
         self._h1, self._h2 = np.zeros(n), np.zeros(n)
-        self._guess_order = ppe.GUESS_ORDER[s.ppe_initial_guess]
+        self._guess_order = s.code("ppe_initial_guess")
         self._guess_avail = 0
         self._guess_dt = 0.0
         self.fx, self.fy = params.force
-        self.lap_mode = _LAP[s.laplacian]
-        self.clip_mode = {"never": 0, "always": 1, "free_surface": 2}[s.clip_negative_pressure]
-        self.lap_coef = self.lc.hl_coef if s.laplacian == "khayyer_gotoh" else self.lc.laplacian_coef
-        self.grad_mode = _GRAD[s.gradient]
-        self.wall_mode = _WALLV[s.wall_velocity]
-        self.d_over_n0 = 2.0 / self.lc.n0
+        self.lap_mode = s.code("laplacian")
+        self.clip_mode = s.code("clip_negative_pressure")
+        self.lap_coef = self.lc.viscous_coef(s.laplacian)
+        self.grad_mode = s.code("gradient")
+        self.wall_mode = s.code("wall_velocity")
+        self.d_over_n0 = self.lc.gradient_coef
         self.time = 0.0
         self.step_count = 0
         self.timers = dict.fromkeys(PHASES, 0.0)
@@ -237,7 +231,7 @@ class Simulation:
         return (self.start, self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode,
                 self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx, self.fy,
                 s.viscosity == "implicit", s.collision, s.collision_distance * self.l0,
-                s.collision_restitution, self.lc.n0, self.lc.count0, s.surface_beta_pnd,
+                s.collision_restitution, self.lc.n0, self.d_over_n0, self.lc.count0, s.surface_beta_pnd,
                 s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
                 s.source == "mixed", self.mixed_pnd_weight(dt), self.lc.laplacian_coef,
                 s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"],
@@ -390,20 +384,20 @@ class Simulation:
         self._raise_health(bad, code, dt)
 
     def _raise_health(self, i, code, dt):
-        if code == 0:
+        if code == stepper.HEALTHY:
             return
         where = (f"step {self.step_count} (t = {self.time:.6g} s), particle {int(self.ids[i])} "
                  f"at (x, y) = ({self.x[i]:.6g}, {self.y[i]:.6g}) m")
-        if code == 1:
+        if code == stepper.NOT_FINITE:
             why = "its position, velocity or pressure is not finite (NaN or inf)"
-        elif code == 2:
+        elif code == stepper.CROSSED_WALL:
             why = (f"it crossed a wall or left the domain (fluid must stay within "
                    f"{self.layout.y_low:g} < y < {self.layout.y_high:g} m)")
         else:
             speed = math.hypot(self.u[i], self.v[i])
             why = (f"its speed {speed:.3g} m/s moves it more than one spacing per step "
                    f"(dt = {dt:.3g} s): the run is unstable; lower dt_max or courant")
-        raise (SimulationError if code == 1 else StepRejected)(f"{where}: {why}")
+        raise (SimulationError if code == stepper.NOT_FINITE else StepRejected)(f"{where}: {why}")
 
     # -- run --------------------------------------------------------------------------------------
     def run(self, t_end: float | None = None, output_interval: float | None = None,

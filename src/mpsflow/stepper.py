@@ -38,28 +38,33 @@ def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
             y[i] += dt * dv
 
 
+#: The codes of ``health``: all well, a non-finite state, a particle that crossed a wall or left
+#: the domain, one that moved faster than the stability bound.
+HEALTHY, NOT_FINITE, CROSSED_WALL, TOO_FAST = 0, 1, 2, 3
+
+
 @kernel()
 def health(x, y, u, v, p, kind, y_low, y_high, vmax):
-    """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
-    3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
+    """(first bad fluid particle, why): ``NOT_FINITE``, ``CROSSED_WALL`` (y outside
+    (y_low, y_high)) or ``TOO_FAST`` (|u| > ``vmax``); (-1, ``HEALTHY``) when all is well."""
     for i in range(x.shape[0]):
         if kind[i] != FLUID:
             continue
         if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
                 and math.isfinite(v[i]) and math.isfinite(p[i])):
-            return i, 1
+            return i, NOT_FINITE
         if y[i] <= y_low or y[i] >= y_high:
-            return i, 2
+            return i, CROSSED_WALL
         if u[i] * u[i] + v[i] * v[i] > vmax * vmax:
-            return i, 3
-    return -1, 0
+            return i, TOO_FAST
+    return -1, HEALTHY
 
 
 @kernel()
 def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-            l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
-            beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
-            diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
+            l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, d_over_n0,
+            count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma,
+            ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
     """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
     matrix in ELL form: ``ppe.assemble_ppe_ell``)."""
     vres, viters = viscosity.viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx,
@@ -76,7 +81,7 @@ def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_m
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
     row, nrow = ppe.unknown_rows(kind, surface)
     if mixed:
-        operators.divergence(ps, pe, pj, dx, dy, f, u, v, 2.0 / n0, divu)
+        operators.divergence(ps, pe, pj, dx, dy, f, u, v, d_over_n0, divu)
     rhs = ppe.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
     cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
                                                    diag_extra)
@@ -98,7 +103,7 @@ def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over
 @kernel()
 def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                 wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
-                count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
+                d_over_n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
                 mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals, rtol,
                 maxiter, clip_mode, grad_mode, gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
     """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
@@ -107,13 +112,13 @@ def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef
     (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, _, rhs, vres,
      viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
                        wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
-                       coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
-                       mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta,
-                       vcols, vvals)
+                       coll_e, n0, d_over_n0, count0, beta_pnd, beta_count, pnd, count, surface,
+                       rho, gamma, mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots,
+                       vmeta, vcols, vvals)
     sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
     it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
-        return it, res, nrow, vres, viters, -1, 0
-    bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, 2.0 / n0,
+        return it, res, nrow, vres, viters, -1, HEALTHY
+    bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0,
                         grad_mode, gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
     return it, res, nrow, vres, viters, bad, code

@@ -18,6 +18,7 @@ from . import operators
 from .jit import PARALLEL, cached_kernel, kernel, madd_pair
 from .kernels import FLUID
 from .neighbours import periodic_dx
+from .scheme import WALL_VELOCITIES
 from .sparse import csr_to_ell, longest_row, pcg_ell
 
 
@@ -26,7 +27,8 @@ from .sparse import csr_to_ell, longest_row, pcg_ell
 _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
-WALLV_ZERO, WALLV_MIRROR = 0, 1
+#: ``Scheme.wall_velocity`` as the kernels see it (``scheme.CODES``)
+WALLV_ZERO, WALLV_MIRROR = WALL_VELOCITIES["zero"], WALL_VELOCITIES["mirror"]
 
 
 @kernel(inline="always")
