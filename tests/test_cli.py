@@ -342,3 +342,26 @@ def test_a_failed_write_exits_1_and_leaves_no_file(short_run, tmp_path, capsys, 
                         str(tmp_path / "r.nc")]) == 1
     assert "could not write --out=" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_version_prints_the_package_version_and_git_commit(capsys):
+    import mpsflow
+    from mpsflow.io import git_commit
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out.strip()
+    assert out == f"mpsflow {mpsflow.__version__} (git commit {git_commit()})"
+
+
+def test_top_level_help_is_plain_text(capsys):
+    """The top-level help names every subcommand and the exit statuses, in plain text: no
+    reST markup (double backquotes) from a docstring."""
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "``" not in out and "Command line:" not in out
+    for word in ("simulate", "analyse", "options", "--version", "exit status"):
+        assert word in out

@@ -258,3 +258,32 @@ def test_throughput_and_phase_times_leave_out_the_first_step(monkeypatch):
     later = st["wall_time_s"] - st["first_step_s"]
     assert st["particle_steps_per_s"] == pytest.approx(sim.x.size * 39 / later, rel=1e-9)
     assert sum(sim.timers.values()) <= later
+
+
+def test_progress_estimate_leaves_out_the_first_step(monkeypatch, capsys):
+    """The first step compiles or loads the kernels: the progress line's speed and time left
+    come from the steps after it.  Here the first step is made 1 s slower than the rest; an
+    estimate that counted it would print at least 3 s left after the first of four intervals."""
+    import time
+
+    from mpsflow import solver
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=1e-3, t_end=0.004, output_interval=0.001)
+    sim = Simulation(prm, Scheme(), progress=True)
+    step, calls = Simulation._step, []
+
+    def slow_first(self, dt, nsub):
+        calls.append(1)
+        if len(calls) == 1:
+            time.sleep(1.0)
+        return step(self, dt, nsub)
+
+    monkeypatch.setattr(Simulation, "_step", slow_first)
+    monkeypatch.setattr(solver, "PROGRESS_EVERY", 0.0)  # a line after every output interval
+    sim.run()
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("[mpsflow] t =")]
+    left = [float(m) for ln in lines for m in re.findall(r"about (\d+) s left", ln)]
+    rate = [float(m) for ln in lines for m in re.findall(r"(\d+) steps/s", ln)]
+    assert len(lines) == 4 and len(left) == 4 and len(rate) == 4, lines
+    assert max(left) < 1.0, lines
+    assert min(rate) > 9 / 1.0, lines  # the 9 steps after the first took far less than 1 s

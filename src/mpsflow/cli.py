@@ -1,5 +1,5 @@
-"""Command line: ``mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc``,
-then ``mpsflow analyse run.nc`` (its error and delta-nu against the series solution).
+"""The command line ``mpsflow``: ``simulate`` runs one case into a netCDF file, ``analyse`` compares
+a run file with the series solution, ``options`` lists every option with its default.
 
 User errors (bad option, unknown key, impossible value, an --out that cannot be written) exit with
 status 2 and one message that names the key, the value and what is allowed, before any compute and
@@ -17,6 +17,33 @@ from pathlib import Path
 
 from .scheme import (CASES, PRESETS, ConfigError, RunParams, Scheme, check_compatible,
                      scheme_preset, split_options)
+
+
+DESCRIPTION = """mpsflow: a Moving Particle Semi-implicit (MPS) solver for the Poiseuille flow and the
+falling film of Motezuki & Cheng, and the analysis of its numerical damping."""
+
+EPILOG = """examples:
+  mpsflow simulate --case poiseuille --angle 5 --spacing 0.0005 --out run.nc
+  mpsflow analyse run.nc    error and fitted delta-nu of run.nc against the series solution
+  mpsflow options           every run and scheme option with its default
+
+exit status: 0 done; 1 the result could not be written; 2 bad input (named in the message,
+nothing computed or written); 3 a run failed a health check (no result file); 130 interrupted."""
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the package version and the git commit of its source tree."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__
+        from .io import git_commit
+
+        print(f"mpsflow {__version__} (git commit {git_commit()})")
+        parser.exit(0)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -210,7 +237,10 @@ def _cmd_options(args):
 
 
 def make_parser():
-    p = _Parser(prog="mpsflow", description=__doc__.split("\n")[0])
+    p = _Parser(prog="mpsflow", description=DESCRIPTION, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action=_VersionAction,
+                   help="print the package version and git commit, and exit")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run one case and write its netCDF profile file")
     s.error = p.error

@@ -53,6 +53,9 @@ AUTO_JACOBI_ROWS = 400
 #: rebuilt whenever a particle moved half the default skin (the rule until session 9).
 RESORT_AFTER = 1.5
 
+#: Seconds between two progress lines of a run with ``progress`` (and one at its end).
+PROGRESS_EVERY = 10.0
+
 #: Timers of a run (``profile_phases``: one per phase).  'viscosity' holds the viscous stage and
 #: the pair pass at r*, which also sums the PND (``operators.pair_geometry``); 'pnd_surface' the
 #: free-surface flags.
@@ -430,6 +433,7 @@ class Simulation:
     def _advance(self, rec, t_end, interval, n_out, max_steps, wall0, first_step):
         """run()'s loop over output intervals; closes ``first_step`` after the first step."""
         last_print = wall0
+        self._eta_start = None  # (wall clock, step count, time) after the first step
         for k in range(1, n_out + 1):
             dt, steps, nsub = self.choose_dt(interval)
             self.dt_used.append(dt)
@@ -458,6 +462,7 @@ class Simulation:
                 if self._first_step_end is None:
                     first_step.close()
                     self._first_step_end = (_time.perf_counter(), self.step_count)
+                    self._eta_start = (*self._first_step_end, self.time)
                     self.timers = dict.fromkeys(self.timers, 0.0)  # phases: the later steps
                 if max_steps is not None and self.step_count >= max_steps:
                     break
@@ -468,12 +473,22 @@ class Simulation:
             if max_steps is not None and self.step_count >= max_steps:
                 break
             now = _time.perf_counter()
-            if self.progress and (now - last_print > 10.0 or k == n_out):
-                rate = self.step_count / (now - wall0)
-                left = (now - wall0) * (n_out - k) / k
+            if self.progress and (now - last_print > PROGRESS_EVERY or k == n_out):
                 print(f"[mpsflow] t = {self.time:.4g} / {t_end:g} s, step {self.step_count}, "
-                      f"{rate:.0f} steps/s, about {left:.0f} s left", file=sys.stderr, flush=True)
+                      f"{self._progress_rate(now, t_end)}", file=sys.stderr, flush=True)
                 last_print = now
+
+    def _progress_rate(self, now, t_end):
+        """The progress line's speed and time left, from the steps after the first (which
+        compiles or loads the kernels, so it would count the compile as running speed)."""
+        if self._eta_start is None:
+            return "time left: estimated after the first steps"
+        w1, n1, t1 = self._eta_start
+        if now <= w1 or self.time <= t1:
+            return "time left: estimated after the first steps"
+        rate = (self.step_count - n1) / (now - w1)
+        left = (now - w1) * (t_end - self.time) / (self.time - t1)
+        return f"{rate:.0f} steps/s, about {left:.0f} s left"
 
     def stats(self):
         it = np.asarray(self.ppe_iters) if self.ppe_iters else np.zeros(1)
