@@ -38,3 +38,31 @@ def lattice():
 @pytest.fixture
 def jittered():
     return Lattice(jitter=0.1)
+
+
+def _ppe_system(case="falling_film", spacing=5e-4, perturbation=0.1):
+    """The PPE of one step of a perturbed run: (sim, row, nrow, indptr, indices, data, rhs),
+    the matrix in CSR form (``reference.assemble_ppe``)."""
+    from mpsflow import operators, ppe, reference
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    sim = Simulation(RunParams(case=case, spacing=spacing, perturbation=perturbation, seed=2),
+                     Scheme())
+    dt = 1e-4
+    sim.step(dt)
+    row, nrow = ppe.unknown_rows(sim.kind, sim.surface)
+    ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    ip, ind, dat = reference.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow,
+                                         sim.lc.laplacian_coef,
+                                         sim.scheme.compressibility * 1000 / dt**2)
+    rhs = ppe.ppe_source(sim.pnd, np.zeros(sim.x.size), row, nrow, sim.lc.n0, dt, 1000.0,
+                              0.2, False, 0.0)
+    return sim, row, nrow, ip, ind, dat, rhs
+
+
+@pytest.fixture
+def ppe_system():
+    """``_ppe_system``: (case, spacing, perturbation) -> the PPE of one step."""
+    return _ppe_system

@@ -204,3 +204,19 @@ def test_an_edit_of_a_callee_module_recompiles_its_cached_callers(tmp_path):
     f.write_text(edited)
     unwrapped = pairs()
     assert unwrapped < wrapped
+
+
+def test_every_cached_kernel_has_a_cache_index_of_its_own():
+    """numba names a kernel's cache index by qualname and line; two kernels sharing one (as
+    kernels made by one factory would) can be mis-numbered by two processes compiling on a
+    cold cache at once, and then load each other's machine code."""
+    from mpsflow import viscosity
+    from mpsflow.jit import package_kernels
+
+    kernels = {id(k): k for k in package_kernels()}
+    assert len(kernels) > 20 and viscosity._sub16 in kernels.values()
+    index = {}
+    for k in kernels.values():
+        index.setdefault(k._cache._cache_file._index_path, []).append(k.py_func)
+    shared = {path: funcs for path, funcs in index.items() if len(funcs) > 1}
+    assert not shared

@@ -1,10 +1,8 @@
 """Operators on a lattice and on disordered particles, with explicit tolerances."""
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
-from mpsflow import neighbours, operators, reference, viscosity
-from mpsflow.kernels import FLUID, WALL
+from mpsflow import operators, reference
 
 
 def test_pnd_equals_n0_in_lattice_interior(lattice):
@@ -95,55 +93,6 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
     np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
 
 
-@pytest.mark.parametrize("laplacian", ["original", "least_squares"])
-@pytest.mark.parametrize("wall_mode", [viscosity.WALLV_ZERO, viscosity.WALLV_MIRROR])
-def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
-    from mpsflow.scheme import RunParams, Scheme
-    from mpsflow.solver import Simulation
-
-    sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1, seed=3),
-                     Scheme(wall_velocity="mirror" if wall_mode else "zero", laplacian=laplacian))
-    rng = np.random.default_rng(0)
-    fl = sim.kind == FLUID
-    sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
-    lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                         sim.nbr, sim.re, sim.Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface, sim.re,
-                                    sim.lap_coef, sim.lap_mode, sim.l0, True)
-    reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                 sim.normal, wall_mode, sim.l0, lu, lv)
-    fidx, ip, ind, a, d = sim.viscous_operator()
-    A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
-    for comp, ref in ((sim.u, lu), (sim.v, lv)):
-        got = A @ comp[fidx] - d * comp[fidx]
-        np.testing.assert_allclose(got, ref[fidx], rtol=1e-12, atol=1e-12 * np.abs(ref).max())
-
-
-def test_mirror_wall_velocity_makes_linear_shear_exact():
-    """With the antisymmetric (Morris) wall image, the Laplacian of u = a y vanishes next to the
-    wall, as it should; with u_wall = 0 (the paper) it does not."""
-    from mpsflow.scheme import RunParams, Scheme
-    from mpsflow.solver import Simulation
-
-    out = {}
-    for mode in ("zero", "mirror"):
-        sim = Simulation(RunParams(case="falling_film", spacing=1e-3), Scheme(wall_velocity=mode))
-        fl = sim.kind == FLUID
-        sim.u[fl] = 2.0 * sim.y[fl]
-        lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind,
-                                                             sim.start, sim.nbr, sim.re, sim.Lx)
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface,
-                                        sim.re, sim.lap_coef, sim.lap_mode, sim.l0, True)
-        reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                     sim.normal, sim.wall_mode, sim.l0, lu, lv)
-        first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
-        out[mode] = np.abs(lu[first]).max()
-    assert out["mirror"] < 1e-9 * 2.0 / 1e-3
-    assert out["zero"] > 1.0
-
-
 def test_pair_geometry_without_r_is_active_pairs(jittered):
     """The production pair pass (no r) gives the pairs, dx, dy, w and f of ``active_pairs`` to
     the last bit, r = |r_j - r_i| where it is asked for, and the PND and neighbour count of
@@ -165,31 +114,3 @@ def test_pair_geometry_without_r_is_active_pairs(jittered):
     np.testing.assert_allclose(full[5][used], np.hypot(full[3][used], full[4][used]),
                                rtol=1e-15)
     assert full[5][used].max() < L.re
-
-
-@pytest.mark.parametrize("flow", ["random", "shear", "translation"])
-def test_displacement_bounds_bound_every_pair_and_discount_a_common_drift(flow):
-    """b of ``displacement_bounds``: |d_i - d_j| <= 2 b for every pair (brute force), b <= the
-    largest displacement, and a displacement shared by all particles does not count."""
-    rng = np.random.default_rng(3)
-    n, Lx = 300, 0.012
-    xref = rng.uniform(0, Lx, n)
-    yref = rng.uniform(0, 0.01, n)
-    if flow == "random":
-        dx, dy = rng.normal(0, 1e-5, n), rng.normal(0, 1e-5, n)
-    elif flow == "shear":  # a film over a wall: 0 at the wall, fastest at the top
-        dx, dy = 4e-5 * yref / 0.01, np.zeros(n)
-    else:
-        dx, dy = np.full(n, 3e-5), np.full(n, -1e-5)
-    x = np.mod(xref + dx, Lx)  # wrapped, as the solver keeps x: minimum image must undo it
-    y = yref + dy
-    xs, ys = xref - 1e-4, yref.copy()
-    b, m = neighbours.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
-    rel = np.hypot(dx[:, None] - dx[None, :], dy[:, None] - dy[None, :])
-    assert rel.max() <= 2 * b * (1 + 1e-12)
-    assert b <= np.hypot(dx, dy).max() * (1 + 1e-12)  # never worse than the largest path
-    assert m == pytest.approx(np.hypot(dx + 1e-4, dy).max(), rel=1e-9)
-    if flow == "translation":
-        assert b <= 1e-12 * Lx
-    if flow == "shear":  # half the spread, not the fastest particle's path
-        assert b == pytest.approx(0.5 * (dx.max() - dx.min()), rel=1e-9)

@@ -85,22 +85,6 @@ def test_dt_control_hits_output_times_and_substeps():
     assert dt / nsub <= 0.2 * (2e-4) ** 2 / 1e-3 * (1 + 1e-12)
 
 
-@pytest.mark.parametrize("opts", [{}, {"ppe_solver": "jacobi", "source": "mixed",
-                                       "gradient": "corrected", "viscosity": "implicit"}])
-def test_fused_step_equals_phase_by_phase_step(opts):
-    """The fused compiled step and the instrumented one (benchmarks) give identical states."""
-    prm = RunParams(case="falling_film", angle=5.0, spacing=5e-4, perturbation=0.05, seed=4)
-    sims = [Simulation(prm, Scheme(**opts), profile_phases=flag) for flag in (False, True)]
-    for sim in sims:
-        dt, _, nsub = sim.choose_dt(0.01)
-        for _ in range(30):
-            sim.step(dt, nsub)
-    a, b = sims
-    for name in ("x", "y", "u", "v", "p"):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert a.ppe_iters == b.ppe_iters
-
-
 def test_mixed_pnd_time_keeps_the_pnd_term_weight_per_time():
     prm = RunParams(case="poiseuille", spacing=1e-3)
     sim = Simulation(prm, Scheme(source="mixed", mixed_pnd_time=0.01))

@@ -42,12 +42,6 @@ class Layout:
                 (("n_fluid", FLUID), ("n_wall", WALL), ("n_dummy", DUMMY))}
 
 
-def _plate(xs, y_wall, direction):
-    """Wall layer at y_wall and two dummy layers beyond it (direction -1: below, +1: above)."""
-    ys = [y_wall, y_wall + direction * 1.0, y_wall + direction * 2.0]
-    return ys
-
-
 def build(params: RunParams) -> Layout:
     """The initial particles of ``params.case`` (perturbed by ``params.perturbation`` if > 0)."""
     l0, L, Lx = params.spacing, params.L, params.periodic_length

@@ -1,0 +1,53 @@
+"""stepper.py: the fused step (against the phase-by-phase one) and the health check."""
+import numpy as np
+import pytest
+
+from mpsflow import stepper
+from mpsflow.kernels import DUMMY, FLUID, WALL
+from mpsflow.scheme import RunParams, Scheme
+from mpsflow.solver import Simulation
+
+
+@pytest.mark.parametrize("opts", [{}, {"ppe_solver": "jacobi", "source": "mixed",
+                                       "gradient": "corrected", "viscosity": "implicit"}])
+def test_fused_step_equals_phase_by_phase_step(opts):
+    """The fused compiled step and the instrumented one (benchmarks) give identical states."""
+    prm = RunParams(case="falling_film", angle=5.0, spacing=5e-4, perturbation=0.05, seed=4)
+    sims = [Simulation(prm, Scheme(**opts), profile_phases=flag) for flag in (False, True)]
+    for sim in sims:
+        dt, _, nsub = sim.choose_dt(0.01)
+        for _ in range(30):
+            sim.step(dt, nsub)
+    a, b = sims
+    for name in ("x", "y", "u", "v", "p"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.ppe_iters == b.ppe_iters
+
+
+def _state(n=4):
+    x = np.linspace(1e-3, 4e-3, n)
+    y = np.full(n, 5e-3)
+    u, v, p = np.zeros(n), np.zeros(n), np.zeros(n)
+    kind = np.full(n, FLUID, dtype=np.int8)
+    return x, y, u, v, p, kind
+
+
+def test_health_names_the_first_bad_fluid_particle_and_why():
+    """The codes of ``health`` in their order of precedence; wall and dummy particles are not
+    checked."""
+    y_low, y_high, vmax = 0.0, 0.012, 10.0
+    x, y, u, v, p, kind = _state()
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (-1, stepper.HEALTHY)
+    p[2] = np.nan
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (2, stepper.NOT_FINITE)
+    kind[2] = WALL  # not a fluid particle: not checked
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (-1, stepper.HEALTHY)
+    y[1] = -1e-4
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (1, stepper.CROSSED_WALL)
+    y[1] = 5e-3
+    u[3], v[3] = 8.0, 6.01  # |u| just above vmax
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (3, stepper.TOO_FAST)
+    kind[3] = DUMMY
+    assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (-1, stepper.HEALTHY)
+    codes = (stepper.HEALTHY, stepper.NOT_FINITE, stepper.CROSSED_WALL, stepper.TOO_FAST)
+    assert len(set(codes)) == 4
