@@ -95,8 +95,8 @@ def cached_kernel(py_func, name, **flags):
     numba names a kernel's cache index file by qualname and line, so kernels made by one
     factory would share an index.  That is unsafe: two processes compiling on a cold cache
     (``snakemake -j2``) can each give a different kernel the same entry number, and the index
-    then maps a kernel to another's machine code (a segfault in CI: the viscous sub-steps of
-    one row width running another width's code).  A name of its own gives each kernel an index
+    then maps a kernel to another's machine code (the viscous sub-steps of one row width would
+    run another width's code, and crash).  A name of its own gives each kernel an index
     of its own (``tests/test_jit.py::test_every_cached_kernel_has_a_cache_index_of_its_own``).
     """
     return kernel(name=name, **flags)(py_func)

@@ -4,20 +4,19 @@ The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matri
 pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND_PASS``; or
 smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
 sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows, which
-vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step while its unknowns stay
-the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
+vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step
+while its unknowns stay the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
 always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
 permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
 flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
 of the unknowns changed since the setup, or when a solve takes ``rebuild_after`` CG
 iterations more than the first solve after the setup did.  The particles shear past each
-other, so the C/F splitting and the prolongators age, not only the coarse operators (measured
-on the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps later;
-recomputing the Galerkin products R A P from the current matrix with the old P brought that
-back to fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup
-costs some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000
-steps and averages 7.5 iterations, against 9.5 with the older rule (rebuild at twice the
-count).  The V-cycle is symmetric (forward Gauss-Seidel
+other, so the C/F splitting and the prolongators age, not only the coarse operators (on
+the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps later;
+recomputing the Galerkin products R A P from the current matrix with the setup's P restores
+fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup costs
+some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000 steps and
+averages 7.5 iterations, against 9.5 when it rebuilds only at twice the first count.  The V-cycle is symmetric (forward Gauss-Seidel
 before, backward after, R = P^T) so the preconditioned operator stays SPD for CG.
 """
 from __future__ import annotations
@@ -236,9 +235,8 @@ RS_SECOND_PASS = True
 def coarse_inverse(A):
     """The pseudo-inverse of the coarsest level's matrix (dense, at most ``max_coarse`` rows),
     computed on one BLAS thread.  OpenBLAS splits LAPACK's work by its thread count, and on some
-    processors (seen on an AMD EPYC, Zen 2, for matrices of 57 rows and more) the bits of the
-    result then depend on it: a run with ``OMP_NUM_THREADS=2`` differed from one with 1 in the
-    16th digit.  One thread here keeps every run's results independent of the thread settings
+    processors (for matrices of some 60 rows and more) the bits of the result then depend on
+    it: a run with ``OMP_NUM_THREADS=2`` can differ from one with 1 in the 16th digit.  One thread here keeps every run's results independent of the thread settings
     (``tests/test_reliability.py``); at this size threads buy nothing."""
     global _BLAS_CONTROL
     if _BLAS_CONTROL is None:  # finding the loaded BLAS libraries costs 1.6 ms: once per process

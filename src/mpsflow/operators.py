@@ -42,8 +42,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
     per Verlet slot of memory traffic in every step.  ``error_model="numpy"``: no
     zero-division check before each of the two divisions (7 % of the pass).  Two coincident
     particles then give w = inf, and the step's health check names the step and the particle
-    (a serial build used to stop with a bare ZeroDivisionError:
-    ``tests/test_solver.py::test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle``)."""
+    (``tests/test_solver.py::test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle``)."""
     n = x.shape[0]
     re2 = re * re
     m = nbr.shape[0]

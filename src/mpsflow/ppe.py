@@ -25,7 +25,7 @@ from numba import prange
 from .jit import kernel
 from .kernels import DUMMY
 from .scheme import CLIPS
-from .sparse import ell_to_csr, pack_ell
+from .sparse import pack_ell
 
 
 @kernel()
@@ -71,8 +71,8 @@ def assemble_ppe_ell(pstart, pend, pj, w, kind, row, nrow, coef, diag_extra):
     The rows are written in one pass into arrays as wide as a row could be (1 + its pairs).
     That is the width of the longest row whenever a row with the most pairs has only unknowns
     for neighbours (41 of 48 checks of the 0.2 and 1 mm runs at 15 deg); otherwise the arrays
-    are copied narrower.  A pass that counted the entries first cost 15 of the 53 ns per
-    particle of the assembly (the paper case)."""
+    are copied narrower.  A pass that counts the entries first would make the assembly of the
+    paper case about 40 % slower."""
     owner = row_owner(row, nrow)
     wmax = 1
     for ri in range(nrow):
@@ -138,8 +138,9 @@ def guess_rows(p, h1, h2, order, row, nrow):
     P^n, 1 from 2 P^n - P^{n-1}, 2 from 3 P^n - 3 P^{n-1} + P^{n-2} (the polynomial through the
     last order + 1 steps).  Only the start changes: the solve still stops at the same relative
     residual.  The pressure field moves smoothly from step to step (a particle moves some 1e-3
-    l0 per step here), so the extrapolation is close: measured over 4000 steps of the 0.2 mm
-    channel at 2 deg, AMG-CG iterations per step 7.0 -> 4.1 (linear) -> 2.9 (quadratic)."""
+    l0 per step here), so the extrapolation is close: over 4000 steps of the 0.2 mm channel at
+    2 deg AMG-CG takes 7.0 iterations per step from P^n, 4.1 from the linear and 2.9 from the
+    quadratic extrapolation."""
     out = np.zeros(nrow)
     for i in range(p.shape[0]):
         r = row[i]

@@ -45,12 +45,11 @@ class StepRejected(SimulationError):
 # each run, dt = 1e-4 s, wall time Jacobi vs AMG, CG iterations per step): 0.5 mm (~600
 # unknowns) channel 2 deg 6.2 vs 4.2 s (35 vs 2.2 its), 10 deg 7.7 vs 6.0 s; film 2 deg 5.7 vs
 # 5.1 s, 10 deg 6.5 vs 7.8 s; 0.8 mm (~240) channel 2 deg 1.9 vs 1.6 s, film 2 deg 1.8 vs 2.0 s.
-# (With the last pressure as the start, before the extrapolation, Jacobi had won at 0.5 mm.)
 AUTO_JACOBI_ROWS = 400
 
 #: The particles are sorted by cell again (with a list rebuild, forced then) once one has moved
-#: this many spacings since the last sort: every tenth rebuild at most, had the list been
-#: rebuilt whenever a particle moved half the default skin (the rule until session 9).
+#: this many spacings since the last sort: ten times half the default skin, so a sort is rare
+#: next to the list's rebuilds.
 RESORT_AFTER = 1.5
 
 #: Seconds between two progress lines of a run with ``progress`` (and one at its end).
