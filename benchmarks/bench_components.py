@@ -62,18 +62,17 @@ def main():
             best = min(best, total / a.calls)
         print(f"{name:34s} {best / n * 1e9:8.1f} ns per particle", flush=True)
 
-    common = s._common_args(dt, nsub)
+    groups = s._groups(dt, nsub)
+    P, N, G, L, O, S, W, V = groups
     out = {}
 
     def predict():
-        out["p"] = stepper.predict(s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, *common)
+        out["p"] = stepper.predict(*groups)
 
     print(f"paper case, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
     timed("predict (viscous .. PPE assembly)", predict, restore=True)
-    timed("  viscous stage", lambda: viscosity.viscous_stage(
-        s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
-        s.lap_mode, s.wall_mode, s.l0, prm.nu, dt, nsub, s.fx, s.fy,
-        s.scheme.viscosity == "implicit", s.surface, *s._vgroups), restore=True)
+    timed("  viscous stage", lambda: viscosity.viscous_stage(P, N, G, L, O, S, s.surface, V),
+          restore=True)
     timed("    viscous operator build", lambda: s.viscous_operator())
     if s.lap_mode == operators.LAP_ORIGINAL and s.scheme.viscosity == "explicit":
         build = lambda: viscosity.viscous_groups_eq6(  # noqa: E731 (the parallel step's builder)
@@ -84,14 +83,15 @@ def main():
             timed("    the same, groups kept", lambda: (
                 viscosity.viscous_groups_eq6_kept(s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx,
                                                  s.lap_coef, s.plane, s.normal, s.wall_mode,
-                                                 s.l0, *s._vgroups)))
+                                                 s.l0, s._vgroups)))
         fidx, groups, vd = build()
         uf, vf = s.u[fidx], s.v[fidx]
         timed(f"    {nsub} explicit sub-steps", lambda: viscosity.explicit_viscous_substeps_grouped(
             groups, vd, uf.copy(), vf.copy(), prm.nu, dt / nsub, nsub, s.fx, s.fy))
     reset()
     predict()
-    ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
+    pairs, row, nrow, cols, vals, counts, rhs, _, _ = out["p"]
+    ps, pe, pj, dx, dy, _, _, f = pairs
     pnd, count = np.empty(s.x.size), np.empty(s.x.size)
     timed("  provisional pair pass and PND", lambda: operators.pair_geometry(  # as predict runs it
         s.x, s.y, s.kind, s.start, s.nbr, s.re, s.Lx, s.scheme.collision, pnd, count))
@@ -118,10 +118,8 @@ def main():
         timed(f"  one V-cycle ({h.levels} levels)",
               lambda: linsolve._vcycle(fine, h.lv, h.coarse_inv, rhs, z))
     b = s._buf
-    timed("correction", lambda: stepper.correct(
-        out["x"], row, s.p, s.clip_mode, s.surface, ps, pe, pj, dx, dy, f, s.kind,
-        s.d_over_n0, s.grad_mode, b["gx"], b["gy"], s.x, s.y, s.u, s.v, dt, prm.rho, s.Lx,
-        s.layout.y_low, s.layout.y_high, s.l0 / dt), restore=True)
+    timed("correction", lambda: stepper.correct(out["x"], row, pairs, P, G, L, O, S, W),
+          restore=True)
     timed("  gradient", lambda: operators.gradient(
         ps, pe, pj, dx, dy, f, s.p, s.kind, s.d_over_n0, s.grad_mode, b["gx"], b["gy"]))
     timed("whole step", lambda: s.step(dt, nsub), restore=True)

@@ -51,3 +51,30 @@ def test_health_names_the_first_bad_fluid_particle_and_why():
     assert stepper.health(x, y, u, v, p, kind, y_low, y_high, vmax) == (-1, stepper.HEALTHY)
     codes = (stepper.HEALTHY, stepper.NOT_FINITE, stepper.CROSSED_WALL, stepper.TOO_FAST)
     assert len(set(codes)) == 4
+
+
+def test_every_kernel_unpacks_the_argument_groups_in_the_order_of_their_fields():
+    """The groups are plain tuples, so a kernel reads them by position: every unpacking of a
+    group in the package (``x, y, ... = particles``) must name the fields of its namedtuple in
+    order, or two arrays would silently swap."""
+    import ast
+    from pathlib import Path
+
+    import mpsflow
+
+    fields = {"particles": stepper.Particles._fields, "nlist": stepper.NeighbourList._fields,
+              "geometry": stepper.Geometry._fields, "lattice": stepper.Lattice._fields,
+              "options": stepper.Options._fields, "stepping": stepper.Stepping._fields,
+              "scratch": stepper.Scratch._fields, "pairs": stepper.Pairs._fields}
+    seen = {name: 0 for name in fields}
+    for path in Path(mpsflow.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Name)
+                    and node.value.id in fields and isinstance(node.targets[0], ast.Tuple)):
+                names = tuple(e.id for e in node.targets[0].elts)
+                assert names == fields[node.value.id], (path.name, node.lineno, names)
+                seen[node.value.id] += 1
+            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name):
+                assert node.value.id not in fields, (
+                    f"{path.name}:{node.lineno}: index a group by unpacking it, not by position")
+    assert all(seen.values()), seen

@@ -175,7 +175,7 @@ def test_kept_viscous_groups_are_the_groups_made_anew_step_after_step():
         args = (sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re, sim.Lx, sim.lap_coef,
                 sim.plane, sim.normal, sim.wall_mode, sim.l0)
         half = buf[1][-1]
-        fidx, groups, diag = viscosity.viscous_groups_eq6_kept(*args, *buf)
+        fidx, groups, diag = viscosity.viscous_groups_eq6_kept(*args, buf)
         rebuilt += buf[1][-1] != half
         kept += buf[1][-1] == half
         ref = viscosity.viscous_groups_eq6(*args)
@@ -198,7 +198,7 @@ def test_kept_viscous_groups_refuse_buffers_too_small_for_the_neighbour_list():
     with pytest.raises(ValueError, match="viscous_group_buffers"):
         viscosity.viscous_groups_eq6_kept(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
                                          sim.Lx, sim.lap_coef, sim.plane, sim.normal,
-                                         sim.wall_mode, sim.l0, *buf)
+                                         sim.wall_mode, sim.l0, buf)
 
 
 @pytest.mark.parametrize("laplacian", ["original", "least_squares"])

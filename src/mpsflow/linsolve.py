@@ -210,16 +210,13 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
 
 
 @kernel()
-def _amg_pcg_args(cols0, vals0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
-                  eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno,
-                  coarse_inv, b, x, rtol, maxiter):
-    """``_amg_pcg`` called with every array as its own argument: numba's dispatcher checks
-    plain array arguments in C, a tuple of arrays in Python (some 1 us per element).  The
-    finest level's inverse diagonal is taken from ``vals0`` (diagonal first) here."""
+def _amg_pcg_fine(cols0, vals0, transfer0, lv, coarse_inv, b, x, rtol, maxiter):
+    """``_amg_pcg`` with the finest level given as its matrix (ELL, diagonal first: its inverse
+    diagonal is taken from ``vals0`` here) and ``transfer0`` = (P0 indptr, indices, data, R0
+    indptr, indices, data, residual buffer)."""
+    P0p, P0i, P0d, R0p, R0i, R0d, res0 = transfer0
     inv0 = 1.0 / vals0[:, 0]
     fine = (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0)
-    lv = (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno,
-          rpo, rno)
     return _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter)
 
 
@@ -373,8 +370,8 @@ class _Hierarchy:
     def run(self, cols, vals, b, x, rtol, maxiter):
         """CG on the current matrix (ELL, diagonal first; the finest level always takes it) with
         this hierarchy."""
-        return _amg_pcg_args(cols, vals, *self._P0, *self._R0,
-                             np.empty(b.size), *self.lv, self.coarse_inv, b, x, rtol, maxiter)
+        return _amg_pcg_fine(cols, vals, (*self._P0, *self._R0, np.empty(b.size)), self.lv,
+                             self.coarse_inv, b, x, rtol, maxiter)
 
 
 class AMGSolver:

@@ -130,7 +130,7 @@ class Simulation:
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
         self._xref = None
-        self._common_key = None
+        self._groups_key = None
         self._amg = AMGSolver()
         self._vgroups = None  # the explicit viscous rows' groups, kept from step to step
         n_rows_max = int((self.kind != DUMMY).sum())
@@ -214,30 +214,50 @@ class Simulation:
 
     def viscous_operator(self):
         """The viscous operator at the current positions (``viscosity.viscous_matrix``)."""
-        return viscosity.viscous_matrix(self.x, self.y, self.kind, self.plane, self.normal,
-                                      self.start, self.nbr, self.re, self.Lx, self.lap_coef,
-                                      self.lap_mode, self.wall_mode, self.l0, self.surface)
+        return viscosity.viscous_matrix(self._particles(), (self.start, self.nbr),
+                                        self._geometry(), self.lap_coef, self.lap_mode,
+                                        self.wall_mode, self.surface)
 
     # -- one step ---------------------------------------------------------------------------------
-    def _common_args(self, dt, nsub):
-        """The arguments ``predict`` and ``step_jacobi`` share, kept while dt, nsub, the body
-        force and the neighbour list (a rebuild may re-sort the particle arrays) stay the same."""
-        key = (dt, nsub, self.rebuilds, self.fx, self.fy)
-        if self._common_key != key:
-            self._common = self._make_common_args(dt, nsub)
-            self._common_key = key
-        return self._common
+    def _particles(self):
+        return tuple(stepper.Particles(x=self.x, y=self.y, u=self.u, v=self.v, p=self.p,
+                                       kind=self.kind, plane=self.plane, normal=self.normal))
 
-    def _make_common_args(self, dt, nsub):
-        s, prm, b = self.scheme, self.params, self._buf
-        return (self.start, self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode,
-                self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx, self.fy,
-                s.viscosity == "implicit", s.collision, s.collision_distance * self.l0,
-                s.collision_restitution, self.lc.n0, self.d_over_n0, self.lc.count0, s.surface_beta_pnd,
-                s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
-                s.source == "mixed", self.mixed_pnd_weight(dt), self.lc.laplacian_coef,
-                s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"],
-                *self._vgroups)
+    def _geometry(self):
+        return tuple(stepper.Geometry(re=self.re, Lx=self.Lx, l0=self.l0,
+                                      y_low=self.layout.y_low, y_high=self.layout.y_high))
+
+    def _groups(self, dt, nsub):
+        """The step kernels' argument groups (``stepper.py``): particles, neighbour list,
+        geometry, lattice, options, stepping, scratch and the kept viscous groups, as plain
+        tuples; kept while dt, nsub, the body force, the neighbour list (a rebuild may re-sort
+        the particle arrays) and the degree of the PPE's initial guess stay the same."""
+        key = (dt, nsub, self.rebuilds, self.fx, self.fy, self._guess_order_now())
+        if self._groups_key != key:
+            self._groups_now = self._make_groups(dt, nsub)
+            self._groups_key = key
+        return self._groups_now
+
+    def _make_groups(self, dt, nsub):
+        s, prm, b, lc = self.scheme, self.params, self._buf, self.lc
+        lattice = stepper.Lattice(n0=lc.n0, count0=lc.count0, d_over_n0=self.d_over_n0,
+                                  ppe_coef=lc.laplacian_coef, lap_coef=self.lap_coef)
+        options = stepper.Options(
+            lap_mode=self.lap_mode, wall_mode=self.wall_mode, grad_mode=self.grad_mode,
+            clip_mode=self.clip_mode, implicit=s.viscosity == "implicit", collision=s.collision,
+            coll_dist=s.collision_distance * self.l0, coll_e=s.collision_restitution,
+            beta_pnd=s.surface_beta_pnd, beta_count=s.surface_beta_count,
+            mixed=s.source == "mixed", nu=prm.nu, rho=prm.rho, gamma=s.relaxation,
+            rtol=s.ppe_rtol, maxiter=s.ppe_maxiter)
+        stepping = stepper.Stepping(
+            dt=dt, nsub=nsub, fx=self.fx, fy=self.fy, mixed_gamma=self.mixed_pnd_weight(dt),
+            diag_extra=s.compressibility * prm.rho / (dt * dt), vmax=self.l0 / dt,
+            guess_order=self._guess_order_now())
+        scratch = stepper.Scratch(pnd=self.pnd, count=self.count, surface=self.surface,
+                                  divu=b["divu"], un=b["un"], vn=b["vn"], gx=b["gx"],
+                                  gy=b["gy"], h1=self._h1, h2=self._h2)
+        return (self._particles(), (self.start, self.nbr), self._geometry(), tuple(lattice),
+                tuple(options), tuple(stepping), tuple(scratch), self._vgroups)
 
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
@@ -273,43 +293,44 @@ class Simulation:
         return dt / s.mixed_pnd_time if s.mixed_pnd_time > 0 else s.mixed_pnd_weight
 
     def _step(self, dt, nsub):
-        s, b = self.scheme, self._buf
+        """One step: ``stepper.step_jacobi`` in one call, or ``stepper.predict``, the AMG solve
+        and ``stepper.correct``; with ``profile_phases``, ``_step_phased``."""
         if self.profile_phases:
             return self._step_phased(dt, nsub)
         T = self.timers
-        vmax = self.l0 / dt
         t0 = _time.perf_counter()
-        common = self._common_args(dt, nsub)
+        groups = self._groups(dt, nsub)
         if self._use_jacobi:
-            it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
-                self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
-                *common, s.ppe_rtol, s.ppe_maxiter, self.clip_mode, self.grad_mode,
-                b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax, self._h1,
-                self._h2, self._guess_order_now())
+            it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(*groups)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
         else:
-            (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres,
-             viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
-                                       self.normal, *common)
+            P, N, G, L, O, S, W, V = groups
+            pairs, row, nrow, cols, vals, counts, rhs, vres, viters = stepper.predict(*groups)
             t1 = _time.perf_counter()
-            sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
-                                      nrow)
-            key = ppe.row_keys(row, nrow, self.ids)
-            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
-                                          s.ppe_maxiter)
+            it, res, sol = self._solve_ppe(groups, row, nrow, cols, vals, counts, rhs)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             t2 = _time.perf_counter()
-            bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj,
-                                        dx, dy, f, self.kind, self.d_over_n0, self.grad_mode,
-                                        b["gx"], b["gy"], self.x, self.y, self.u, self.v, dt,
-                                        self.params.rho, self.Lx, self.layout.y_low,
-                                        self.layout.y_high, vmax)
+            bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)
             T["step_fused"] += t1 - t0 + _time.perf_counter() - t2
             T["ppe_solve"] += t2 - t1
         self.time += dt
         self.step_count += 1
         self._raise_health(bad, code, dt)
+
+    def _solve_ppe(self, groups, row, nrow, cols, vals, counts, rhs):
+        """Stage 5: the PPE solved from the extrapolated pressure (``stepper.initial_guess``)
+        by Jacobi-CG or AMG-CG; returns (iterations, relative residual, solution)."""
+        s = self.scheme
+        P, N, G, L, O, S, W, V = groups
+        sol = stepper.initial_guess(P, S, W, row, nrow)
+        if self._use_jacobi:
+            it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+        else:
+            key = ppe.row_keys(row, nrow, self.ids)
+            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
+                                          s.ppe_maxiter)
+        return it, res, sol
 
     def _after_ppe(self, dt, it, res, nrow, vres, viters):
         s = self.scheme
@@ -329,53 +350,24 @@ class Simulation:
         self.ppe_iters.append(it)
 
     def _step_phased(self, dt, nsub):
-        """The same step as ``step``, one phase per call, timing each phase (benchmarks)."""
-        s, prm, b, T = self.scheme, self.params, self._buf, self.timers
-        x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
+        """The step of ``_step`` stage by stage (the stage kernels ``predict`` and
+        ``step_jacobi`` run in one call), timing each phase (benchmarks).  'viscosity' holds
+        stages 1-2, 'pnd_surface' 3, 'ppe_assembly' 4, 'ppe_solve' 5, 'correction' 6."""
+        T = self.timers
+        groups = self._groups(dt, nsub)
+        P, N, G, L, O, S, W, V = groups
         t0 = _time.perf_counter()
-        vres, viters = viscosity.viscous_stage(
-            x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
-            self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
-            self.fy, s.viscosity == "implicit", self.surface, *self._vgroups)
-        stepper._move(x, y, u, v, kind, dt)
-        # the pair pass writes the PND and neighbour count too (as in stepper.predict)
-        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
-            x, y, kind, self.start, self.nbr, self.re, self.Lx, s.collision, self.pnd,
-            self.count)
-        if s.collision:
-            operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind,
-                                s.collision_distance * self.l0, s.collision_restitution, dt,
-                                b["un"], b["vn"])
-            ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
-                x, y, kind, self.start, self.nbr, self.re, self.Lx, False, self.pnd,
-                self.count)
+        vres, viters = viscosity.viscous_stage(P, N, G, L, O, S, self.surface, V)
+        pairs = stepper.provisional_pairs(P, N, G, O, S, W)
         t1 = _time.perf_counter()
-        boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
-                                s.surface_beta_pnd, s.surface_beta_count, self.surface)
+        stepper.free_surface(P, L, O, W)
         t2 = _time.perf_counter()
-        row, nrow = ppe.unknown_rows(kind, self.surface)
-        mixed = s.source == "mixed"
-        if mixed:
-            operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
-        rhs = ppe.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
-                                  s.relaxation, mixed, self.mixed_pnd_weight(dt))
-        cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow,
-                                                       self.lc.laplacian_coef,
-                                                       s.compressibility * prm.rho / (dt * dt))
+        row, nrow, cols, vals, counts, rhs = stepper.ppe_system(pairs, P, L, O, S, W)
         t3 = _time.perf_counter()
-        sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
-        if self._use_jacobi:
-            it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
-        else:
-            key = ppe.row_keys(row, nrow, self.ids)
-            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
-                                          s.ppe_maxiter)
+        it, res, sol = self._solve_ppe(groups, row, nrow, cols, vals, counts, rhs)
         self._after_ppe(dt, it, res, nrow, vres, viters)
         t4 = _time.perf_counter()
-        bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj, dx,
-                                    dy, f, kind, self.d_over_n0, self.grad_mode, b["gx"],
-                                    b["gy"], x, y, u, v, dt, prm.rho, self.Lx,
-                                    self.layout.y_low, self.layout.y_high, self.l0 / dt)
+        bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)
         t5 = _time.perf_counter()
         for name, t in (("viscosity", t1 - t0), ("pnd_surface", t2 - t1),
                         ("ppe_assembly", t3 - t2), ("ppe_solve", t4 - t3),

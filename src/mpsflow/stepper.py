@@ -1,21 +1,59 @@
-"""One MPS step (paper §2.3) fused into a few compiled calls.
+"""One MPS step (paper §2.3) as a sequence of compiled stages.
 
-``predict`` does the explicit stage and builds the PPE (viscosity + body force, provisional
-positions, particle number density, free surface, matrix and source); ``correct`` applies the
-solved pressure (gradient, velocity and position correction, periodic wrap, health check).  With
-the Jacobi-CG solver ``step_jacobi`` runs the whole step in one call, so small problems pay no
-Python overhead per step.  The numerics are those of the phase-by-phase path in ``solver.py``
-(kept for timing each phase); the tests check the two agree bitwise.
+The stages, in order:
+
+1. ``viscosity.viscous_stage``: u* = u^n + dt (nu <lap u> + F) at fixed positions;
+2. ``provisional_pairs``: r* = r^n + dt u*, the pairs at r* with the particle number density
+   (and the collision model, if on);
+3. ``boundaries.free_surface``: the free-surface flags (§2.2.2);
+4. ``ppe_system``: the PPE's unknowns, source and matrix at r*;
+5. the PPE solve (Jacobi-CG here, or ``linsolve.AMGSolver``), from ``ppe.guess_rows``;
+6. ``correct``: the pressure to the particles, gradient, velocity and position correction,
+   periodic wrap, health check.
+
+``predict`` runs stages 1-4 in one compiled call, ``step_jacobi`` the whole step (so small
+problems pay no Python per step); ``solver.Simulation`` calls ``predict``, the AMG solve and
+``correct`` for larger ones, and with ``profile_phases`` each stage on its own, timing it.
+
+The kernels take their arguments in the named groups below (plain tuples: numba's dispatcher
+types a tuple of arrays in C, a namedtuple in Python, some 2 us per group and call).  Every
+kernel unpacks a group in the order of its fields; ``solver.Simulation`` builds them.
 """
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from numba import prange
 
 from . import boundaries, operators, ppe, sparse, viscosity
 from .jit import kernel
 from .kernels import FLUID
+
+#: The particles' state and kinds, with the wall plane and normal of boundary particles.
+Particles = namedtuple("Particles", "x y u v p kind plane normal")
+#: The Verlet list (``neighbours.neighbour_list``).
+NeighbourList = namedtuple("NeighbourList", "start nbr")
+#: Lengths: effective radius, periodic length, spacing, the fluid's bounds in y.
+Geometry = namedtuple("Geometry", "re Lx l0 y_low y_high")
+#: Lattice constants (Eqs. 4, 7, 9) and the prefactors of the PPE's and the viscous Laplacian.
+Lattice = namedtuple("Lattice", "n0 count0 d_over_n0 ppe_coef lap_coef")
+#: The scheme's options as the kernels take them (codes of ``scheme.CODES``, flags, numbers).
+Options = namedtuple("Options", "lap_mode wall_mode grad_mode clip_mode implicit collision "
+                                "coll_dist coll_e beta_pnd beta_count mixed nu rho gamma rtol "
+                                "maxiter")
+#: What changes with dt: sub-steps, body force, the mixed source's PND weight, the PPE's
+#: compressibility term alpha rho / dt^2, the speed bound l0 / dt, the initial guess's degree.
+Stepping = namedtuple("Stepping", "dt nsub fx fy mixed_gamma diag_extra vmax guess_order")
+#: Per-particle work arrays the step writes: PND, neighbour count, free-surface flags,
+#: divergence, collision velocities, pressure gradient, the pressure history of the guess.
+Scratch = namedtuple("Scratch", "pnd count surface divu un vn gx gy h1 h2")
+#: The pairs at r* (``operators.pair_geometry``).
+Pairs = namedtuple("Pairs", "ps pe pj dx dy r w f")
+
+#: The codes of ``health``: all well, a non-finite state, a particle that crossed a wall or left
+#: the domain, one that moved faster than the stability bound.
+HEALTHY, NOT_FINITE, CROSSED_WALL, TOO_FAST = 0, 1, 2, 3
 
 
 @kernel(parallel=True)
@@ -38,11 +76,6 @@ def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
             y[i] += dt * dv
 
 
-#: The codes of ``health``: all well, a non-finite state, a particle that crossed a wall or left
-#: the domain, one that moved faster than the stability bound.
-HEALTHY, NOT_FINITE, CROSSED_WALL, TOO_FAST = 0, 1, 2, 3
-
-
 @kernel()
 def health(x, y, u, v, p, kind, y_low, y_high, vmax):
     """(first bad fluid particle, why): ``NOT_FINITE``, ``CROSSED_WALL`` (y outside
@@ -61,38 +94,86 @@ def health(x, y, u, v, p, kind, y_low, y_high, vmax):
 
 
 @kernel()
-def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-            l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, d_over_n0,
-            count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma,
-            ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
-    """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
-    matrix in ELL form: ``ppe.assemble_ppe_ell``)."""
-    vres, viters = viscosity.viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx,
-                                           lap_coef, lap_mode, wall_mode, l0, nu, dt, nsub, fx,
-                                           fy, implicit, surface, vslots, vmeta, vcols, vvals)
+def provisional_pairs(particles, nlist, geometry, options, stepping, scratch):
+    """Stage 2: the provisional positions r* = r^n + dt u* and their pairs (``Pairs``), with
+    the PND and neighbour count into ``scratch`` (summed in the pair pass); with the collision
+    model on, the collisions move the particles and the pairs are taken anew."""
+    x, y, u, v, p, kind, plane, normal = particles
+    start, nbr = nlist
+    re, Lx, l0, y_low, y_high = geometry
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
     _move(x, y, u, v, kind, dt)
-    ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                         collision, pnd, count)
+    pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, collision, pnd, count)
     if collision:
+        ps, pe, pj, dx, dy, r, w, f = pairs
         operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
                             vn)
-        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                             False, pnd, count)
+        pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, False, pnd, count)
+    return pairs
+
+
+@kernel()
+def free_surface(particles, lattice, options, scratch):
+    """Stage 3: the free-surface flags into ``scratch`` (``boundaries.free_surface``)."""
+    x, y, u, v, p, kind, plane, normal = particles
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
+
+
+@kernel()
+def ppe_system(pairs, particles, lattice, options, stepping, scratch):
+    """Stage 4: the PPE at r*: (row, nrow, cols, vals, counts, rhs), the matrix in ELL form
+    (``ppe.assemble_ppe_ell``) and the source (``ppe.ppe_source``; the mixed source's
+    divergence into ``scratch``)."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
+    x, y, u, v, p, kind, plane, normal = particles
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
     row, nrow = ppe.unknown_rows(kind, surface)
     if mixed:
         operators.divergence(ps, pe, pj, dx, dy, f, u, v, d_over_n0, divu)
     rhs = ppe.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
     cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
-                                                   diag_extra)
-    return (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres, viters)
+                                              diag_extra)
+    return row, nrow, cols, vals, counts, rhs
 
 
 @kernel()
-def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode,
-            gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax):
-    """Pressure to particles (clipped per ``ppe.clip_now``): gradient, corrector, wrap;
-    returns the health check."""
+def predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
+    """Stages 1-4: returns (pairs, row, nrow, cols, vals, counts, rhs, viscous residual,
+    viscous iterations)."""
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    vres, viters = viscosity.viscous_stage(particles, nlist, geometry, lattice, options,
+                                           stepping, surface, vgroups)
+    pairs = provisional_pairs(particles, nlist, geometry, options, stepping, scratch)
+    free_surface(particles, lattice, options, scratch)
+    row, nrow, cols, vals, counts, rhs = ppe_system(pairs, particles, lattice, options,
+                                                    stepping, scratch)
+    return pairs, row, nrow, cols, vals, counts, rhs, vres, viters
+
+
+@kernel()
+def correct(sol, row, pairs, particles, geometry, lattice, options, stepping, scratch):
+    """Stage 6: the solution ``sol`` of the PPE rows ``row`` to the particles (negative values
+    clipped per ``ppe.clip_now``), the gradient, the corrector, the periodic wrap; returns the
+    health check (bad particle, code)."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
+    x, y, u, v, p, kind, plane, normal = particles
+    re, Lx, l0, y_low, y_high = geometry
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
     ppe.scatter_rows(sol, row, p, ppe.clip_now(clip_mode, surface))
     operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
     _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
@@ -101,24 +182,26 @@ def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over
 
 
 @kernel()
-def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
-                d_over_n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
-                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals, rtol,
-                maxiter, clip_mode, grad_mode, gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
-    """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
-    (``ppe.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
+def initial_guess(particles, stepping, scratch, row, nrow):
+    """Stage 5's start: ``ppe.guess_rows`` from the pressure history in ``scratch``."""
+    x, y, u, v, p, kind, plane, normal = particles
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    return ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
+
+
+@kernel()
+def step_jacobi(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
+    """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
-    (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, _, rhs, vres,
-     viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                       wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
-                       coll_e, n0, d_over_n0, count0, beta_pnd, beta_count, pnd, count, surface,
-                       rho, gamma, mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots,
-                       vmeta, vcols, vvals)
-    sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    (pairs, row, nrow, cols, vals, _, rhs, vres,
+     viters) = predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups)
+    sol = initial_guess(particles, stepping, scratch, row, nrow)
     it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, HEALTHY
-    bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0,
-                        grad_mode, gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
+    bad, code = correct(sol, row, pairs, particles, geometry, lattice, options, stepping,
+                        scratch)
     return it, res, nrow, vres, viters, bad, code

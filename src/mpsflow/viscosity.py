@@ -117,11 +117,14 @@ def viscous_operator(pstart, pend, pj, c, scale, y, kind, plane, normal, wall_mo
 
 
 @kernel(inline="always", error_model="numpy")
-def _eq6_row(i, x, y, kind, start, nbr, re, re2, Lx, scale, plane, normal, wall_mode, l0, row,
-             cols, vals, b):
+def _eq6_row(i, points, nlist, lengths, scale, wall_mode, row, cols, vals, b):
     """Fluid particle i's row of the Eq. 6 operator from the Verlet list: its fluid neighbours
     r < re (row index, weight) into ``cols`` / ``vals`` from ``b`` on, in list order; returns
-    (their number, diag)."""
+    (their number, diag).  ``points`` = (x, y, kind, plane, normal), ``nlist`` = (start, nbr),
+    ``lengths`` = (re, re^2, Lx, l0)."""
+    x, y, kind, plane, normal = points
+    start, nbr = nlist
+    re, re2, Lx, l0 = lengths
     xi = x[i]
     yi = y[i]
     q = 0
@@ -157,8 +160,9 @@ def _eq6_rows(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l
     cnt = np.zeros(m, dtype=np.int64)
     diag = np.empty(m, dtype=np.float64)
     for rr in prange(m):
-        cnt[rr], diag[rr] = _eq6_row(fidx[rr], x, y, kind, start, nbr, re, re2, Lx, scale,
-                                     plane, normal, wall_mode, l0, row, tcol, tval, rr * cap)
+        cnt[rr], diag[rr] = _eq6_row(fidx[rr], (x, y, kind, plane, normal), (start, nbr),
+                                     (re, re2, Lx, l0), scale, wall_mode, row, tcol, tval,
+                                     rr * cap)
     return fidx, tcol, tval, cnt, cap, diag
 
 
@@ -216,14 +220,15 @@ def viscous_group_buffers(m, cap):
 
 
 @kernel(error_model="numpy")
-def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0, slots,
-                   meta, cols, vals):
+def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0,
+                   buffers):
     """``_eq6_rows`` (its entries, their order, diag), each row written straight into its place
     in the groups held.  A row is written there whether or not it has as many entries as it
     had: one with more runs on into the places of the later rows of its group (rows are placed
     in increasing order, so those are written afterwards) or into the free places after the
     group; one whose count changed is then copied to its own place in the last third.  That
     order is what makes this serial.  Returns (fidx, count, diag, rows that changed width)."""
+    slots, meta, cols, vals = buffers
     row, fidx = fluid_rows(kind)
     m = fidx.shape[0]
     G = (meta.shape[0] - 2) // 3
@@ -240,8 +245,8 @@ def _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mo
     for rr in range(m):
         w = slots[m + rr]
         b = held + slots[rr] if w >= 0 else spare + rr * cap
-        q, diag[rr] = _eq6_row(fidx[rr], x, y, kind, start, nbr, re, re2, Lx, scale, plane,
-                               normal, wall_mode, l0, row, cols, vals, b)
+        q, diag[rr] = _eq6_row(fidx[rr], (x, y, kind, plane, normal), (start, nbr),
+                               (re, re2, Lx, l0), scale, wall_mode, row, cols, vals, b)
         if q != w:
             changed += 1
             if w >= 0:  # to its own place, before a later row of the group overwrites it
@@ -324,7 +329,7 @@ def _regroup(cnt, slots, meta, cols, vals):
 
 @kernel()
 def viscous_groups_eq6_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal, wall_mode, l0,
-                            slots, meta, cols, vals):
+                            buffers):
     """``viscous_groups_eq6`` with the groups kept from one call to the next in
     ``viscous_group_buffers``: the rows' entry counts stay the same from step to step far more
     often than not (the counts of some rows change in 6-38 % of the steps of the 0.2 mm runs),
@@ -333,10 +338,11 @@ def viscous_groups_eq6_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal
     ``viscous_groups_eq6``: the same rows in the same groups with the same entries (the layout
     follows from the counts alone), each group's entries followed by free places that the
     sub-steps do not read."""
+    slots, meta, cols, vals = buffers
     m = slots.shape[0] // 3
     G = (meta.shape[0] - 2) // 3
     fidx, cnt, diag, changed = _eq6_rows_kept(x, y, kind, start, nbr, re, Lx, scale, plane,
-                                              normal, wall_mode, l0, slots, meta, cols, vals)
+                                              normal, wall_mode, l0, buffers)
     if changed > 0 or meta[-2] < 0:
         _regroup(cnt, slots, meta, cols, vals)
     ng = meta[-2]
@@ -525,11 +531,14 @@ def implicit_viscous_matrix(indptr, indices, a, diag, s):
 
 
 @kernel()
-def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-                   l0, surface):
-    """The viscous operator at the current positions (``viscous_operator``): pairs,
-    Laplacian weights (Eq. 6 straight from the kernel, the others by
-    ``operators.laplacian_weights``) and the sparse form."""
+def viscous_matrix(particles, nlist, geometry, lap_coef, lap_mode, wall_mode, surface):
+    """The viscous operator at the current positions as (fidx, indptr, indices, a, diag): Eq. 6
+    straight from the Verlet list (``viscous_operator_eq6``), the other Laplacians from the
+    pairs and their weights (``operators.laplacian_weights``, ``viscous_operator``).  The
+    groups: ``stepper.PARTICLES``, ``NLIST``, ``GEOMETRY``."""
+    x, y, u, v, p, kind, plane, normal = particles
+    start, nbr = nlist
+    re, Lx, l0, y_low, y_high = geometry
     if lap_mode == operators.LAP_ORIGINAL:
         return viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal,
                                     wall_mode, l0)
@@ -540,12 +549,18 @@ def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_
 
 
 @kernel()
-def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface, vslots, vmeta, vcols,
-                  vvals):
-    """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
-    relative residual, its total iterations); explicit: (0, nsub).  ``vslots`` .. ``vvals``:
-    the explicit rows' groups kept from the last step (``viscous_group_buffers``)."""
+def viscous_stage(particles, nlist, geometry, lattice, options, stepping, surface, vgroups):
+    """u* = u^n + dt (nu <lap u> + F) at fixed positions, in place (the groups of
+    ``stepper.py``; ``vgroups``: the explicit rows' groups kept from the last step,
+    ``viscous_group_buffers``).  Returns (the implicit solver's worst relative residual, its
+    total iterations); explicit: (0, nsub)."""
+    x, y, u, v, p, kind, plane, normal = particles
+    start, nbr = nlist
+    re, Lx, l0, y_low, y_high = geometry
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
     if not implicit:
         if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
             if PARALLEL:  # a parallel pass, grouped anew
@@ -554,15 +569,15 @@ def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
             else:  # serial: the groups kept from the last step, rows written in place
                 fidx, groups, d = viscous_groups_eq6_kept(
                     x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0,
-                    vslots, vmeta, vcols, vvals)
+                    vgroups)
         else:
-            fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                                 lap_coef, lap_mode, wall_mode, l0, surface)
+            fidx, ip, ind, a, d = viscous_matrix(particles, nlist, geometry, lap_coef, lap_mode,
+                                                 wall_mode, surface)
             groups = width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
         explicit_viscous_substeps_at(groups, d, u, v, fidx, nu, dt / nsub, nsub, fx, fy)
         return 0.0, nsub
-    fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                         lap_coef, lap_mode, wall_mode, l0, surface)
+    fidx, ip, ind, a, d = viscous_matrix(particles, nlist, geometry, lap_coef, lap_mode,
+                                         wall_mode, surface)
     uf = u[fidx]
     vf = v[fidx]
     worst = 0.0
