@@ -24,8 +24,9 @@ class Lattice:
         self.re = self.lc.re
         self.start, self.nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, -3 * l0,
                                                  (ny + 2) * l0, self.re)
-        (self.ps, self.pe, self.pj, self.dx, self.dy, self.r, self.w,
-         self.f) = active_pairs(self.x, self.y, self.kind, self.start, self.nbr, self.re, self.Lx)
+        self.pairs = active_pairs(self.x, self.y, self.kind, self.start, self.nbr, self.re,
+                                  self.Lx)
+        self.ps, self.pe, self.pj, self.dx, self.dy, self.r, self.w, self.f = self.pairs
         row = np.rint(gy.ravel() / l0)
         self.interior = (row >= 3) & (row <= ny - 4)
 

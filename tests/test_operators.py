@@ -44,7 +44,7 @@ def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
 
 def _lap_weights(L, mode):
     coef = L.lc.hl_coef if mode == operators.LAP_HL else L.lc.laplacian_coef
-    return operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind,
+    return operators.laplacian_weights(L.pairs, L.kind,
                                        np.zeros(L.x.size, dtype=np.bool_), L.re, coef, mode,
                                        L.lc.l0, False)
 
@@ -76,7 +76,7 @@ def test_least_squares_laplacian_keeps_eq6_on_the_free_surface(lattice):
     L = lattice
     surface = np.zeros(L.x.size, dtype=np.bool_)
     surface[::7] = True
-    c_ls = operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind, surface,
+    c_ls = operators.laplacian_weights(L.pairs, L.kind, surface,
                                        L.re, L.lc.laplacian_coef, operators.LAP_LS, L.lc.l0,
                                        False)
     c_eq6 = _lap_weights(L, operators.LAP_ORIGINAL)

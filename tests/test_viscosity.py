@@ -213,10 +213,10 @@ def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
     fl = sim.kind == FLUID
     sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
     lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                         sim.nbr, sim.re, sim.Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface, sim.re,
-                                    sim.lap_coef, sim.lap_mode, sim.l0, True)
+    pairs = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re, sim.Lx)
+    ps, pe, pj, dx, dy, r, w, f = pairs
+    c = operators.laplacian_weights(pairs, sim.kind, sim.surface, sim.re, sim.lap_coef,
+                                    sim.lap_mode, sim.l0, True)
     reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
                                  sim.normal, wall_mode, sim.l0, lu, lv)
     fidx, ip, ind, a, d = sim.viscous_operator()
@@ -238,10 +238,11 @@ def test_mirror_wall_velocity_makes_linear_shear_exact():
         fl = sim.kind == FLUID
         sim.u[fl] = 2.0 * sim.y[fl]
         lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind,
-                                                             sim.start, sim.nbr, sim.re, sim.Lx)
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface,
-                                        sim.re, sim.lap_coef, sim.lap_mode, sim.l0, True)
+        pairs = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start, sim.nbr, sim.re,
+                                       sim.Lx)
+        ps, pe, pj, dx, dy, r, w, f = pairs
+        c = operators.laplacian_weights(pairs, sim.kind, sim.surface, sim.re, sim.lap_coef,
+                                        sim.lap_mode, sim.l0, True)
         reference.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
                                      sim.normal, sim.wall_mode, sim.l0, lu, lv)
         first = fl & (np.abs(sim.y - 1e-3) < 1e-9)

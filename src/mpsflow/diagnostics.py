@@ -70,7 +70,7 @@ def sheared_laplacian_ratio(laplacian: str, shifts, l0: float = 1e-3, re_factor:
         start, nbr, _ = neighbour_list(x, y, kind, Lx, -3 * l0, y.max() + 3 * l0, lc.re)
         ps, pe, pj, dx, dy, r, w, f = operators.active_pairs(x, y, kind, start, nbr, lc.re, Lx)
         lap = np.zeros(x.size)
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind,
+        c = operators.laplacian_weights((ps, pe, pj, dx, dy, r, w, f), kind,
                                         np.zeros(x.size, dtype=np.bool_), lc.re, coef, mode, l0,
                                         False)
         reference.laplacian_scalar(ps, pe, pj, c, y * y, kind, lap)

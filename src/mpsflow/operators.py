@@ -148,10 +148,9 @@ def _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, out, ws):
 
 
 @kernel(parallel=True)
-def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, lap_mode, l0,
-                      with_dummy):
+def laplacian_weights(pairs, kind, surface, re, coef, lap_mode, l0, with_dummy):
     """Per-pair Laplacian weights c_k: <lap phi>_i = sum_k c_k (phi_j - phi_i) over the pairs of
-    i (dummy neighbours only if ``with_dummy``).
+    i (dummy neighbours only if ``with_dummy``); ``pairs`` as ``active_pairs`` returns them.
 
     lap_mode 0: Eq. 6, c = coef w with coef = 2d / (n0 lambda).
     lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, c = coef 3 re / r^3 (coef
@@ -161,13 +160,14 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
                 whose missing neighbours act as the zero-flux condition at the surface (a
                 one-sided fit would leave the surface slope undetermined).
     """
+    ps, pe, pj, dx, dy, r, w, f = pairs
     c = np.zeros(pj.shape[0])
     ws = np.empty((kind.shape[0] if lap_mode == LAP_LS else 1, 65))
     for i in prange(kind.shape[0]):
         if kind[i] == DUMMY:
             continue
-        k0 = pstart[i]
-        k1 = pend[i]
+        k0 = ps[i]
+        k1 = pe[i]
         if lap_mode == LAP_LS and not surface[i]:
             if _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, c, ws[i]):
                 continue
@@ -240,16 +240,18 @@ def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
 
 
 @kernel(parallel=True)
-def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, dt, un, vn):
-    """Koshizuka's collision model: approaching pairs closer than ``dist`` exchange the normal
-    momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by the velocity change."""
+def collision(pairs, x, y, u, v, kind, dist, restitution, dt, un, vn):
+    """Koshizuka's collision model: approaching pairs (``active_pairs``) closer than ``dist``
+    exchange the normal momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by
+    the velocity change."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
     n = x.shape[0]
     for i in prange(n):
         un[i] = u[i]
         vn[i] = v[i]
         if kind[i] != FLUID:
             continue
-        for k in range(pstart[i], pend[i]):
+        for k in range(ps[i], pe[i]):
             j = pj[k]
             if kind[j] == DUMMY or r[k] >= dist:
                 continue

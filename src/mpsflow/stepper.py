@@ -108,9 +108,7 @@ def provisional_pairs(particles, nlist, geometry, options, stepping, scratch):
     _move(x, y, u, v, kind, dt)
     pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, collision, pnd, count)
     if collision:
-        ps, pe, pj, dx, dy, r, w, f = pairs
-        operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
-                            vn)
+        operators.collision(pairs, x, y, u, v, kind, coll_dist, coll_e, dt, un, vn)
         pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, False, pnd, count)
     return pairs
 

@@ -542,9 +542,9 @@ def viscous_matrix(particles, nlist, geometry, lap_coef, lap_mode, wall_mode, su
     if lap_mode == operators.LAP_ORIGINAL:
         return viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal,
                                     wall_mode, l0)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
-                                    lap_mode, l0, True)
+    pairs = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
+    c = operators.laplacian_weights(pairs, kind, surface, re, lap_coef, lap_mode, l0, True)
+    ps, pe, pj, dx, dy, r, w, f = pairs
     return viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
 
 
