@@ -308,7 +308,7 @@ class Simulation:
             P, N, G, L, O, S, W, V = groups
             pairs, row, nrow, cols, vals, counts, rhs, vres, viters = stepper.predict(*groups)
             t1 = _time.perf_counter()
-            it, res, sol = self._solve_ppe(groups, row, nrow, cols, vals, counts, rhs)
+            it, res, sol = self._solve_ppe(row, nrow, cols, vals, counts, rhs)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             t2 = _time.perf_counter()
             bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)
@@ -318,12 +318,11 @@ class Simulation:
         self.step_count += 1
         self._raise_health(bad, code, dt)
 
-    def _solve_ppe(self, groups, row, nrow, cols, vals, counts, rhs):
-        """Stage 5: the PPE solved from the extrapolated pressure (``stepper.initial_guess``)
-        by Jacobi-CG or AMG-CG; returns (iterations, relative residual, solution)."""
+    def _solve_ppe(self, row, nrow, cols, vals, counts, rhs):
+        """Stage 5: the PPE solved from the extrapolated pressure (``ppe.guess_rows``) by
+        Jacobi-CG or AMG-CG; returns (iterations, relative residual, solution)."""
         s = self.scheme
-        P, N, G, L, O, S, W, V = groups
-        sol = stepper.initial_guess(P, S, W, row, nrow)
+        sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
         if self._use_jacobi:
             it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:
@@ -364,7 +363,7 @@ class Simulation:
         t2 = _time.perf_counter()
         row, nrow, cols, vals, counts, rhs = stepper.ppe_system(pairs, P, L, O, S, W)
         t3 = _time.perf_counter()
-        it, res, sol = self._solve_ppe(groups, row, nrow, cols, vals, counts, rhs)
+        it, res, sol = self._solve_ppe(row, nrow, cols, vals, counts, rhs)
         self._after_ppe(dt, it, res, nrow, vres, viters)
         t4 = _time.perf_counter()
         bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)

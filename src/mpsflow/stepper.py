@@ -7,7 +7,8 @@ The stages, in order:
    (and the collision model, if on);
 3. ``boundaries.free_surface``: the free-surface flags (§2.2.2);
 4. ``ppe_system``: the PPE's unknowns, source and matrix at r*;
-5. the PPE solve (Jacobi-CG here, or ``linsolve.AMGSolver``), from ``ppe.guess_rows``;
+5. the PPE solve (Jacobi-CG here, or ``linsolve.AMGSolver``), started from the pressure
+   extrapolated in time (``ppe.guess_rows``);
 6. ``correct``: the pressure to the particles, gradient, velocity and position correction,
    periodic wrap, health check.
 
@@ -180,15 +181,6 @@ def correct(sol, row, pairs, particles, geometry, lattice, options, stepping, sc
 
 
 @kernel()
-def initial_guess(particles, stepping, scratch, row, nrow):
-    """Stage 5's start: ``ppe.guess_rows`` from the pressure history in ``scratch``."""
-    x, y, u, v, p, kind, plane, normal = particles
-    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
-    return ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
-
-
-@kernel()
 def step_jacobi(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
     """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
@@ -196,7 +188,10 @@ def step_jacobi(particles, nlist, geometry, lattice, options, stepping, scratch,
      beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
     (pairs, row, nrow, cols, vals, _, rhs, vres,
      viters) = predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups)
-    sol = initial_guess(particles, stepping, scratch, row, nrow)
+    x, y, u, v, p, kind, plane, normal = particles
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
     it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, HEALTHY
