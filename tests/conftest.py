@@ -24,8 +24,9 @@ class Lattice:
         self.re = self.lc.re
         self.start, self.nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx, -3 * l0,
                                                  (ny + 2) * l0, self.re)
-        (self.ps, self.pe, self.pj, self.dx, self.dy, self.r, self.w,
-         self.f) = active_pairs(self.x, self.y, self.kind, self.start, self.nbr, self.re, self.Lx)
+        self.pairs = active_pairs(self.x, self.y, self.kind, self.start, self.nbr, self.re,
+                                  self.Lx)
+        self.ps, self.pe, self.pj, self.dx, self.dy, self.r, self.w, self.f = self.pairs
         row = np.rint(gy.ravel() / l0)
         self.interior = (row >= 3) & (row <= ny - 4)
 
@@ -77,3 +78,31 @@ def synthetic_analyses(synthetic_runs):
 
     return {k: analyse_run(r, GRID_T_END[k[0]], GRID_T_END[k[0]] / 2)
             for k, r in synthetic_runs.items()}
+
+
+def _ppe_system(case="falling_film", spacing=5e-4, perturbation=0.1):
+    """The PPE of one step of a perturbed run: (sim, row, nrow, indptr, indices, data, rhs),
+    the matrix in CSR form (``reference_operators.assemble_ppe``)."""
+    from mpsflow import operators, ppe, reference_operators
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    sim = Simulation(RunParams(case=case, spacing=spacing, perturbation=perturbation, seed=2),
+                     Scheme())
+    dt = 1e-4
+    sim.step(dt)
+    row, nrow = ppe.unknown_rows(sim.kind, sim.surface)
+    ps, pe, pj, _, _, _, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
+                                                       sim.nbr, sim.re, sim.Lx)
+    ip, ind, dat = reference_operators.assemble_ppe(ps, pe, pj, w, sim.kind, row, nrow,
+                                         sim.lc.laplacian_coef,
+                                         sim.scheme.compressibility * 1000 / dt**2)
+    rhs = ppe.ppe_source(sim.pnd, np.zeros(sim.x.size), row, nrow, sim.lc.n0, dt, 1000.0,
+                              0.2, False, 0.0)
+    return sim, row, nrow, ip, ind, dat, rhs
+
+
+@pytest.fixture
+def ppe_system():
+    """``_ppe_system``: (case, spacing, perturbation) -> the PPE of one step."""
+    return _ppe_system

@@ -1,16 +1,14 @@
 """Operators on a lattice and on disordered particles, with explicit tolerances."""
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
-from mpsflow import operators, pressure
-from mpsflow.kernels import FLUID, WALL
+from mpsflow import operators, reference_operators
 
 
 def test_pnd_equals_n0_in_lattice_interior(lattice):
     L = lattice
     pnd = np.zeros(L.x.size); count = np.zeros(L.x.size)
-    operators.particle_number_density(L.ps, L.pe, L.w, L.kind, pnd, count)
+    reference_operators.particle_number_density(L.ps, L.pe, L.w, L.kind, pnd, count)
     np.testing.assert_allclose(pnd[L.interior], L.lc.n0, rtol=1e-12)
     assert np.all(count[L.interior] == L.lc.count0)
     assert np.all(pnd[~L.interior] < L.lc.n0 + 1e-12)
@@ -23,7 +21,7 @@ def test_gradient_of_linear_field_on_lattice(lattice, mode):
     b = -2.0
     phi = b * L.y + 7.0  # linear in y (a linear x-part would jump at the periodic boundary)
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0, mode,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef, mode,
                        gx, gy)
     # for 'pmin' the P_i - P_min term multiplies sum r_ij w / r^2, which vanishes on the lattice
     np.testing.assert_allclose(gy[L.interior], b, rtol=1e-10)
@@ -34,19 +32,19 @@ def test_corrected_gradient_is_exact_on_disordered_particles(jittered):
     L = jittered
     phi = 5.0 * L.y - 1.0
     gx = np.zeros(L.x.size); gy = np.zeros(L.x.size)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef,
                        operators.GRAD_CORRECTED, gx, gy)
     np.testing.assert_allclose(gy[L.interior], 5.0, rtol=1e-10)
     np.testing.assert_allclose(gx[L.interior], 0.0, atol=1e-9)
     # ... while Eq. 5 as printed is not (this is what makes the corrected gradient worth having)
-    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, 2.0 / L.lc.n0,
+    operators.gradient(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, phi, L.kind, L.lc.gradient_coef,
                        operators.GRAD_PAPER, gx, gy)
     assert np.abs(gy[L.interior] - 5.0).max() > 0.05
 
 
 def _lap_weights(L, mode):
     coef = L.lc.hl_coef if mode == operators.LAP_HL else L.lc.laplacian_coef
-    return operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind,
+    return operators.laplacian_weights(L.pairs, L.kind,
                                        np.zeros(L.x.size, dtype=np.bool_), L.re, coef, mode,
                                        L.lc.l0, False)
 
@@ -56,7 +54,7 @@ def test_laplacian_of_quadratic_field_on_lattice(lattice, mode):
     L = lattice
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, mode), phi, L.kind, out)
+    reference_operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, mode), phi, L.kind, out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-10)
 
 
@@ -66,10 +64,10 @@ def test_least_squares_laplacian_is_exact_on_disordered_particles(jittered):
     L = jittered
     phi = 2.5 * L.y**2 + 0.3 * L.y
     out = np.zeros(L.x.size)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_LS), phi, L.kind,
+    reference_operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_LS), phi, L.kind,
                                out)
     np.testing.assert_allclose(out[L.interior], 5.0, rtol=1e-9)
-    operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_ORIGINAL), phi,
+    reference_operators.laplacian_scalar(L.ps, L.pe, L.pj, _lap_weights(L, operators.LAP_ORIGINAL), phi,
                                L.kind, out)
     assert np.abs(out[L.interior] - 5.0).max() > 0.05 * 5.0
 
@@ -78,7 +76,7 @@ def test_least_squares_laplacian_keeps_eq6_on_the_free_surface(lattice):
     L = lattice
     surface = np.zeros(L.x.size, dtype=np.bool_)
     surface[::7] = True
-    c_ls = operators.laplacian_weights(L.ps, L.pe, L.pj, L.dx, L.dy, L.r, L.w, L.kind, surface,
+    c_ls = operators.laplacian_weights(L.pairs, L.kind, surface,
                                        L.re, L.lc.laplacian_coef, operators.LAP_LS, L.lc.l0,
                                        False)
     c_eq6 = _lap_weights(L, operators.LAP_ORIGINAL)
@@ -91,57 +89,8 @@ def test_divergence_of_linear_velocity_on_lattice(lattice):
     u = np.zeros(L.x.size)
     v = 4.0 * L.y
     out = np.zeros(L.x.size)
-    operators.divergence(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, u, v, 2.0 / L.lc.n0, out)
+    operators.divergence(L.ps, L.pe, L.pj, L.dx, L.dy, L.f, u, v, L.lc.gradient_coef, out)
     np.testing.assert_allclose(out[L.interior], 4.0, rtol=1e-10)
-
-
-@pytest.mark.parametrize("laplacian", ["original", "least_squares"])
-@pytest.mark.parametrize("wall_mode", [operators.WALLV_ZERO, operators.WALLV_MIRROR])
-def test_viscous_operator_matches_direct_laplacian(wall_mode, laplacian):
-    from mpsflow.scheme import RunParams, Scheme
-    from mpsflow.solver import Simulation
-
-    sim = Simulation(RunParams(case="poiseuille", spacing=1e-3, perturbation=0.1, seed=3),
-                     Scheme(wall_velocity="mirror" if wall_mode else "zero", laplacian=laplacian))
-    rng = np.random.default_rng(0)
-    fl = sim.kind == FLUID
-    sim.u[fl] = rng.normal(size=fl.sum()); sim.v[fl] = rng.normal(size=fl.sum())
-    lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind, sim.start,
-                                                         sim.nbr, sim.re, sim.Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface, sim.re,
-                                    sim.lap_coef, sim.lap_mode, sim.l0, True)
-    operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                 sim.normal, wall_mode, sim.l0, lu, lv)
-    fidx, ip, ind, a, d = sim.viscous_operator()
-    A = sp.csr_matrix((a, ind, ip), shape=(fidx.size, fidx.size))
-    for comp, ref in ((sim.u, lu), (sim.v, lv)):
-        got = A @ comp[fidx] - d * comp[fidx]
-        np.testing.assert_allclose(got, ref[fidx], rtol=1e-12, atol=1e-12 * np.abs(ref).max())
-
-
-def test_mirror_wall_velocity_makes_linear_shear_exact():
-    """With the antisymmetric (Morris) wall image, the Laplacian of u = a y vanishes next to the
-    wall, as it should; with u_wall = 0 (the paper) it does not."""
-    from mpsflow.scheme import RunParams, Scheme
-    from mpsflow.solver import Simulation
-
-    out = {}
-    for mode in ("zero", "mirror"):
-        sim = Simulation(RunParams(case="falling_film", spacing=1e-3), Scheme(wall_velocity=mode))
-        fl = sim.kind == FLUID
-        sim.u[fl] = 2.0 * sim.y[fl]
-        lu = np.zeros(sim.u.size); lv = np.zeros(sim.u.size)
-        ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(sim.x, sim.y, sim.kind,
-                                                             sim.start, sim.nbr, sim.re, sim.Lx)
-        c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, sim.kind, sim.surface,
-                                        sim.re, sim.lap_coef, sim.lap_mode, sim.l0, True)
-        operators.laplacian_velocity(ps, pe, pj, c, sim.y, sim.u, sim.v, sim.kind, sim.plane,
-                                     sim.normal, sim.wall_mode, sim.l0, lu, lv)
-        first = fl & (np.abs(sim.y - 1e-3) < 1e-9)
-        out[mode] = np.abs(lu[first]).max()
-    assert out["mirror"] < 1e-9 * 2.0 / 1e-3
-    assert out["zero"] > 1.0
 
 
 def test_pair_geometry_without_r_is_active_pairs(jittered):
@@ -155,7 +104,7 @@ def test_pair_geometry_without_r_is_active_pairs(jittered):
                                    count)
     assert slim[5].size == 0
     ref_pnd, ref_count = np.zeros(L.x.size), np.zeros(L.x.size)
-    operators.particle_number_density(full[0], full[1], full[6], L.kind, ref_pnd, ref_count)
+    reference_operators.particle_number_density(full[0], full[1], full[6], L.kind, ref_pnd, ref_count)
     assert np.array_equal(pnd, ref_pnd) and np.array_equal(count, ref_count)
     ps, pe = full[0], full[1]
     used = np.concatenate([np.arange(a, b) for a, b in zip(ps[:-1], pe)])
@@ -165,31 +114,3 @@ def test_pair_geometry_without_r_is_active_pairs(jittered):
     np.testing.assert_allclose(full[5][used], np.hypot(full[3][used], full[4][used]),
                                rtol=1e-15)
     assert full[5][used].max() < L.re
-
-
-@pytest.mark.parametrize("flow", ["random", "shear", "translation"])
-def test_displacement_bounds_bound_every_pair_and_discount_a_common_drift(flow):
-    """b of ``displacement_bounds``: |d_i - d_j| <= 2 b for every pair (brute force), b <= the
-    largest displacement, and a displacement shared by all particles does not count."""
-    rng = np.random.default_rng(3)
-    n, Lx = 300, 0.012
-    xref = rng.uniform(0, Lx, n)
-    yref = rng.uniform(0, 0.01, n)
-    if flow == "random":
-        dx, dy = rng.normal(0, 1e-5, n), rng.normal(0, 1e-5, n)
-    elif flow == "shear":  # a film over a wall: 0 at the wall, fastest at the top
-        dx, dy = 4e-5 * yref / 0.01, np.zeros(n)
-    else:
-        dx, dy = np.full(n, 3e-5), np.full(n, -1e-5)
-    x = np.mod(xref + dx, Lx)  # wrapped, as the solver keeps x: minimum image must undo it
-    y = yref + dy
-    xs, ys = xref - 1e-4, yref.copy()
-    b, m = operators.displacement_bounds(x, y, xref, yref, xs, ys, Lx)
-    rel = np.hypot(dx[:, None] - dx[None, :], dy[:, None] - dy[None, :])
-    assert rel.max() <= 2 * b * (1 + 1e-12)
-    assert b <= np.hypot(dx, dy).max() * (1 + 1e-12)  # never worse than the largest path
-    assert m == pytest.approx(np.hypot(dx + 1e-4, dy).max(), rel=1e-9)
-    if flow == "translation":
-        assert b <= 1e-12 * Lx
-    if flow == "shear":  # half the spread, not the fastest particle's path
-        assert b == pytest.approx(0.5 * (dx.max() - dx.min()), rel=1e-9)

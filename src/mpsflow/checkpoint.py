@@ -18,7 +18,7 @@ read:
   counters: a hierarchy is set up from the matrix of the step that needed it and kept while
   its unknowns stay nearly the same particles, so it cannot be recomputed from the state of the
   checkpoint;
-* the capacity of the viscous rows' groups kept from step to step (``pressure.
+* the capacity of the viscous rows' groups kept from step to step (``viscosity.
   viscous_groups_eq6_kept``: their layout follows from the rows' entry counts alone, so buffers
   of the same capacity regroup to the same groups at the first step after the restart);
 * the run statistics so far (PPE and viscous iterations per step, dt and sub-steps per interval,
@@ -359,7 +359,7 @@ def _amg_restore(meta: dict, arrays: dict):
 def restore(sim, ck: Checkpoint):
     """Put the state of checkpoint ``ck`` into ``sim`` (a fresh Simulation of the same options)
     and return the ProfileRecorder of the outputs so far, for ``sim.run(recorder=...)``."""
-    from . import operators, pressure
+    from . import operators, sparse, viscosity
     from .jit import PARALLEL
     from .kernels import FLUID
     from .neighbours import neighbour_list
@@ -398,13 +398,13 @@ def restore(sim, ck: Checkpoint):
     kept = (not PARALLEL and sim.lap_mode == operators.LAP_ORIGINAL
             and sim.scheme.viscosity == "explicit")
     if kept:
-        cap = vg["cap"] if vg["kept"] else int(pressure.longest_row(sim.start)) + 4
+        cap = vg["cap"] if vg["kept"] else int(sparse.longest_row(sim.start)) + 4
         sim._vgroups_cap = cap
-        sim._vgroups = pressure.viscous_group_buffers(int((sim.kind == FLUID).sum()), cap)
+        sim._vgroups = viscosity.viscous_group_buffers(int((sim.kind == FLUID).sum()), cap)
     else:
         sim._vgroups_cap = 0
-        sim._vgroups = pressure.viscous_group_buffers(0, 0)
-    sim._common_key = None  # the step's argument bundle is made anew with the new list
+        sim._vgroups = viscosity.viscous_group_buffers(0, 0)
+    sim._groups_key = None  # the step's argument groups are made anew with the new list
     sim._amg = _amg_restore(meta, arrays)
     sim.timers = dict(meta["timers"])
     sim._timers_before = dict(meta["timers"])

@@ -4,20 +4,19 @@ The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matri
 pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND_PASS``; or
 smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
 sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows, which
-vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step while its unknowns stay
-the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
+vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step
+while its unknowns stay the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
 always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
 permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
 flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
 of the unknowns changed since the setup, or when a solve takes ``rebuild_after`` CG
 iterations more than the first solve after the setup did.  The particles shear past each
-other, so the C/F splitting and the prolongators age, not only the coarse operators (measured
-on the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps later;
-recomputing the Galerkin products R A P from the current matrix with the old P brought that
-back to fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup
-costs some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000
-steps and averages 7.5 iterations, against 9.5 with the older rule (rebuild at twice the
-count).  The V-cycle is symmetric (forward Gauss-Seidel
+other, so the C/F splitting and the prolongators age, not only the coarse operators (on
+the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps later;
+recomputing the Galerkin products R A P from the current matrix with the setup's P restores
+fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup costs
+some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000 steps and
+averages 7.5 iterations, against 9.5 when it rebuilds only at twice the first count.  The V-cycle is symmetric (forward Gauss-Seidel
 before, backward after, R = P^T) so the preconditioned operator stays SPD for CG.
 """
 from __future__ import annotations
@@ -26,7 +25,7 @@ import numpy as np
 from scipy.sparse import diags as sp_diags
 
 from .jit import kernel
-from .pressure import _dot, _spmv, csr_to_ell, ell_product_fast, ell_to_csr
+from .sparse import csr_product, csr_to_ell, dot, ell_product_fast, ell_to_csr, pcg_ell
 
 
 @kernel(fastmath=True)
@@ -137,7 +136,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         return
     _gs(cols0, vals0, inv0, z, r, True)
     _ell_residual(cols0, vals0, z, r, res0)
-    _spmv(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
+    csr_product(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
     for l in range(nc - 1):  # coarse levels above the coarsest
         cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
         x = xs[voff[l]:voff[l + 1]]
@@ -146,7 +145,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         x[:] = 0.0
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, b, True)
         _ell_residual(cols, vals, x, b, rr)
-        _spmv(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
+        csr_product(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
               bs[voff[l + 1]:voff[l + 2]])
     b = bs[voff[nc - 1]:voff[nc]]
     xl = xs[voff[nc - 1]:voff[nc]]
@@ -161,12 +160,12 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         n = cols.shape[0]
         x = xs[voff[l]:voff[l + 1]]
         rr = rs[voff[l]:voff[l + 1]]
-        _spmv(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
+        csr_product(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
               xs[voff[l + 1]:voff[l + 2]], rr)
         for k in range(n):
             x[k] += rr[k]
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, bs[voff[l]:voff[l + 1]], False)
-    _spmv(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
+    csr_product(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
     for k in range(z.shape[0]):
         z[k] += res0[k]
     _gs(cols0, vals0, inv0, z, r, False)
@@ -175,34 +174,34 @@ def _vcycle(fine, lv, coarse_inv, r, z):
 @kernel()
 def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     n = b.shape[0]
-    bnorm = np.sqrt(_dot(b, b))
+    bnorm = np.sqrt(dot(b, b))
     if bnorm == 0.0:
         x[:] = 0.0
         return 0, 0.0
     cols, vals = fine[0], fine[1]
     r = np.empty(n)
     _ell_residual(cols, vals, x, b, r)
-    rnorm = np.sqrt(_dot(r, r))
+    rnorm = np.sqrt(dot(r, r))
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm
     z = np.empty(n)
     _vcycle(fine, lv, coarse_inv, r, z)
     p = z.copy()
     q = np.empty(n)
-    rz = _dot(r, z)
+    rz = dot(r, z)
     it = 0
     while it < maxiter:
         it += 1
         ell_product_fast(cols, vals, p, q)
-        alpha = rz / _dot(p, q)
+        alpha = rz / dot(p, q)
         for k in range(n):
             x[k] += alpha * p[k]
             r[k] -= alpha * q[k]
-        rnorm = np.sqrt(_dot(r, r))
+        rnorm = np.sqrt(dot(r, r))
         if rnorm <= rtol * bnorm:
             break
         _vcycle(fine, lv, coarse_inv, r, z)
-        rz_new = _dot(r, z)
+        rz_new = dot(r, z)
         beta = rz_new / rz
         rz = rz_new
         for k in range(n):
@@ -211,16 +210,13 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
 
 
 @kernel()
-def _amg_pcg_args(cols0, vals0, P0p, P0i, P0d, R0p, R0i, R0d, res0, ecols, evals, einv,
-                  eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno,
-                  coarse_inv, b, x, rtol, maxiter):
-    """``_amg_pcg`` called with every array as its own argument: numba's dispatcher checks
-    plain array arguments in C, a tuple of arrays in Python (some 1 us per element).  The
-    finest level's inverse diagonal is taken from ``vals0`` (diagonal first) here."""
+def _amg_pcg_fine(cols0, vals0, transfer0, lv, coarse_inv, b, x, rtol, maxiter):
+    """``_amg_pcg`` with the finest level given as its matrix (ELL, diagonal first: its inverse
+    diagonal is taken from ``vals0`` here) and ``transfer0`` = (P0 indptr, indices, data, R0
+    indptr, indices, data, residual buffer)."""
+    P0p, P0i, P0d, R0p, R0i, R0d, res0 = transfer0
     inv0 = 1.0 / vals0[:, 0]
     fine = (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0)
-    lv = (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs, Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno,
-          rpo, rno)
     return _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter)
 
 
@@ -236,9 +232,8 @@ RS_SECOND_PASS = True
 def coarse_inverse(A):
     """The pseudo-inverse of the coarsest level's matrix (dense, at most ``max_coarse`` rows),
     computed on one BLAS thread.  OpenBLAS splits LAPACK's work by its thread count, and on some
-    processors (seen on an AMD EPYC, Zen 2, for matrices of 57 rows and more) the bits of the
-    result then depend on it: a run with ``OMP_NUM_THREADS=2`` differed from one with 1 in the
-    16th digit.  One thread here keeps every run's results independent of the thread settings
+    processors (for matrices of some 60 rows and more) the bits of the result then depend on
+    it: a run with ``OMP_NUM_THREADS=2`` can differ from one with 1 in the 16th digit.  One thread here keeps every run's results independent of the thread settings
     (``tests/test_reliability.py``); at this size threads buy nothing."""
     global _BLAS_CONTROL
     if _BLAS_CONTROL is None:  # finding the loaded BLAS libraries costs 1.6 ms: once per process
@@ -375,8 +370,8 @@ class _Hierarchy:
     def run(self, cols, vals, b, x, rtol, maxiter):
         """CG on the current matrix (ELL, diagonal first; the finest level always takes it) with
         this hierarchy."""
-        return _amg_pcg_args(cols, vals, *self._P0, *self._R0,
-                             np.empty(b.size), *self.lv, self.coarse_inv, b, x, rtol, maxiter)
+        return _amg_pcg_fine(cols, vals, (*self._P0, *self._R0, np.empty(b.size)), self.lv,
+                             self.coarse_inv, b, x, rtol, maxiter)
 
 
 class AMGSolver:
@@ -425,13 +420,11 @@ class AMGSolver:
 
     def solve_ell(self, key, cols, vals, counts, b, x, rtol, maxiter, csr=None):
         """Solve A x = b in place from the initial ``x``, A in ELL form (``cols``, ``vals``,
-        ``counts`` entries per row: ``pressure.assemble_ppe_ell``); returns (iterations,
+        ``counts`` entries per row: ``ppe.assemble_ppe_ell``); returns (iterations,
         relative residual).  ``csr``: the same matrix in CSR form, if at hand (a setup needs
         it; otherwise it is derived when one is due)."""
         if b.size < 2 * self.max_coarse:
-            from .pressure import pcg_ell  # too small for multigrid to pay
-
-            return pcg_ell(cols, vals, b, x, rtol, maxiter)
+            return pcg_ell(cols, vals, b, x, rtol, maxiter)  # too small for multigrid to pay
         h = self._find(key) or self._setup(key, *(csr or ell_to_csr(cols, vals, counts)))
         x0 = x.copy()
         it, res = h.run(cols, vals, b, x, rtol, maxiter)

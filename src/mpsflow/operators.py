@@ -14,12 +14,12 @@ from numba import prange
 from .jit import kernel
 from .kernels import DUMMY, FLUID, weight_hl
 from .neighbours import periodic_dx
+from .scheme import GRADIENTS, LAPLACIANS
 
-LAP_ORIGINAL, LAP_HL, LAP_LS = 0, 1, 2
-GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = 0, 1, 2
-WALLV_ZERO, WALLV_MIRROR = 0, 1
-
-
+#: ``Scheme.laplacian`` and ``Scheme.gradient`` as the kernels see them (``scheme.CODES``)
+LAP_ORIGINAL, LAP_HL, LAP_LS = (LAPLACIANS[k] for k in ("original", "khayyer_gotoh",
+                                                        "least_squares"))
+GRAD_PMIN, GRAD_PAPER, GRAD_CORRECTED = (GRADIENTS[k] for k in ("pmin", "paper", "corrected"))
 @kernel()
 def active_pairs(x, y, kind, start, nbr, re, Lx):
     """Pairs (i, j) of the Verlet list with r < re, for i not a dummy particle, in one pass.
@@ -42,8 +42,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
     per Verlet slot of memory traffic in every step.  ``error_model="numpy"``: no
     zero-division check before each of the two divisions (7 % of the pass).  Two coincident
     particles then give w = inf, and the step's health check names the step and the particle
-    (a serial build used to stop with a bare ZeroDivisionError:
-    ``tests/test_solver.py::test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle``)."""
+    (``tests/test_solver.py::test_two_coincident_particles_stop_the_run_with_the_step_and_the_particle``)."""
     n = x.shape[0]
     re2 = re * re
     m = nbr.shape[0]
@@ -61,7 +60,7 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
             xi = x[i]
             yi = y[i]
             for k in range(start[i], start[i + 1]):
-                # unsigned: numba adds no negative-index wraparound to each gather (pressure._ONE)
+                # unsigned: numba adds no negative-index wraparound to each gather (sparse.py)
                 j = np.uint64(nbr[k])
                 ddx = periodic_dx(x[j] - xi, Lx)
                 ddy = y[j] - yi
@@ -82,44 +81,6 @@ def pair_geometry(x, y, kind, start, nbr, re, Lx, with_r, pnd, count):
         pnd[i] = sw
         count[i] = p - start[i]
     return start, pend, pj, dx, dy, r, w, f
-
-
-@kernel(parallel=True)
-def particle_number_density(pstart, pend, w, kind, pnd, count):
-    """PND of Eq. 4 and the neighbour count with the Eq. 9 weight (fluid and wall particles)."""
-    for i in prange(pnd.shape[0]):
-        s = 0.0
-        for k in range(pstart[i], pend[i]):
-            s += w[k]
-        pnd[i] = s
-        count[i] = pend[i] - pstart[i]
-
-
-@kernel(inline="always")
-def _wall_value(ui, yi, yj, plane, normal, mode, l0):
-    """Velocity a wall/dummy particle j shows to fluid particle i in the viscous term.
-
-    'zero' (paper): 0.  'mirror': the antisymmetric image across the wall plane, u_j = -(h_j/h_i) u_i
-    with h the distances to the plane (Morris, Fox & Zhu 1997, the paper's ref. [4]); h_i is kept
-    >= l0/2 so a particle near the wall cannot make the image blow up.
-    """
-    if mode == WALLV_ZERO:
-        return 0.0
-    hj, hi = wall_image_heights(yi, yj, plane, normal, l0)
-    return -ui * hj / hi
-
-
-@kernel(inline="always")
-def wall_image_heights(yi, yj, plane, normal, l0):
-    """(h_j, h_i) of the mirrored wall velocity: the distances of wall/dummy particle j and
-    fluid particle i to the wall plane, h_j >= 0 and h_i >= l0/2."""
-    hj = (plane - yj) * normal
-    hi = (yi - plane) * normal
-    if hi < 0.5 * l0:
-        hi = 0.5 * l0
-    if hj < 0.0:
-        hj = 0.0
-    return hj, hi
 
 
 @kernel()
@@ -187,10 +148,9 @@ def _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, out, ws):
 
 
 @kernel(parallel=True)
-def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, lap_mode, l0,
-                      with_dummy):
+def laplacian_weights(pairs, kind, surface, re, coef, lap_mode, l0, with_dummy):
     """Per-pair Laplacian weights c_k: <lap phi>_i = sum_k c_k (phi_j - phi_i) over the pairs of
-    i (dummy neighbours only if ``with_dummy``).
+    i (dummy neighbours only if ``with_dummy``); ``pairs`` as ``active_pairs`` returns them.
 
     lap_mode 0: Eq. 6, c = coef w with coef = 2d / (n0 lambda).
     lap_mode 1: Khayyer & Gotoh (2010) higher-order Laplacian, c = coef 3 re / r^3 (coef
@@ -200,13 +160,14 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
                 whose missing neighbours act as the zero-flux condition at the surface (a
                 one-sided fit would leave the surface slope undetermined).
     """
+    ps, pe, pj, dx, dy, r, w, f = pairs
     c = np.zeros(pj.shape[0])
     ws = np.empty((kind.shape[0] if lap_mode == LAP_LS else 1, 65))
     for i in prange(kind.shape[0]):
         if kind[i] == DUMMY:
             continue
-        k0 = pstart[i]
-        k1 = pend[i]
+        k0 = ps[i]
+        k1 = pe[i]
         if lap_mode == LAP_LS and not surface[i]:
             if _ls_laplacian_row(k0, k1, pj, kind, with_dummy, dx, dy, w, l0, c, ws[i]):
                 continue
@@ -215,47 +176,6 @@ def laplacian_weights(pstart, pend, pj, dx, dy, r, w, kind, surface, re, coef, l
                 continue
             c[k] = coef * (w[k] if lap_mode != LAP_HL else weight_hl(r[k], re))
     return c
-
-
-@kernel(parallel=True)
-def laplacian_velocity(pstart, pend, pj, c, y, u, v, kind, plane, normal, wall_mode, l0, lu, lv):
-    """Laplacian of the velocity at fluid particles (reference form of the viscous term), with
-    the pair weights c of ``laplacian_weights``.  Wall and dummy particles enter with the
-    velocity of ``_wall_value``.  The solver uses the equivalent sparse form
-    ``pressure.viscous_operator``.
-    """
-    for i in prange(u.shape[0]):
-        lu[i] = 0.0
-        lv[i] = 0.0
-        if kind[i] != FLUID:
-            continue
-        su = 0.0
-        sv = 0.0
-        for k in range(pstart[i], pend[i]):
-            j = pj[k]
-            if kind[j] == FLUID:
-                uj = u[j]
-                vj = v[j]
-            else:
-                uj = _wall_value(u[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-                vj = _wall_value(v[i], y[i], y[j], plane[j], normal[j], wall_mode, l0)
-            su += (uj - u[i]) * c[k]
-            sv += (vj - v[i]) * c[k]
-        lu[i] = su
-        lv[i] = sv
-
-
-@kernel(parallel=True)
-def laplacian_scalar(pstart, pend, pj, c, phi, kind, out):
-    """Laplacian of a scalar at non-dummy particles with the pair weights c of
-    ``laplacian_weights`` (computed with with_dummy=False; tests and diagnostics)."""
-    for i in prange(phi.shape[0]):
-        s = 0.0
-        for k in range(pstart[i], pend[i]):
-            j = pj[k]
-            if kind[j] != DUMMY:
-                s += (phi[j] - phi[i]) * c[k]
-        out[i] = s
 
 
 @kernel(parallel=True)
@@ -320,16 +240,18 @@ def divergence(pstart, pend, pj, dx, dy, f, u, v, d_over_n0, out):
 
 
 @kernel(parallel=True)
-def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, dt, un, vn):
-    """Koshizuka's collision model: approaching pairs closer than ``dist`` exchange the normal
-    momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by the velocity change."""
+def collision(pairs, x, y, u, v, kind, dist, restitution, dt, un, vn):
+    """Koshizuka's collision model: approaching pairs (``active_pairs``) closer than ``dist``
+    exchange the normal momentum (1 + e) m/2 (equal masses; walls at rest).  Positions move by
+    the velocity change."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
     n = x.shape[0]
     for i in prange(n):
         un[i] = u[i]
         vn[i] = v[i]
         if kind[i] != FLUID:
             continue
-        for k in range(pstart[i], pend[i]):
+        for k in range(ps[i], pe[i]):
             j = pj[k]
             if kind[j] == DUMMY or r[k] >= dist:
                 continue
@@ -348,37 +270,3 @@ def collision(pstart, pend, pj, dx, dy, r, x, y, u, v, kind, dist, restitution, 
             y[i] += (vn[i] - v[i]) * dt
             u[i] = un[i]
             v[i] = vn[i]
-
-
-@kernel()
-def displacement_bounds(x, y, xref, yref, xsort, ysort, Lx):
-    """(b, m) for the neighbour list's upkeep (minimum image in x throughout).
-
-    b bounds the change of every pair separation since the list was built at (xref, yref):
-    |d_i - d_j| <= 2 b for the displacements d = r - r_ref of any two particles.  With any
-    common vector c, |d_i - d_j| <= |d_i - c| + |d_j - c|; b is the smaller of max |d| (c = 0)
-    and the half-diagonal of the displacements' bounding box (c its centre), so a flow that
-    carries all particles along (a shear layer over a wall, a film) counts only half the
-    spread of its displacements, not the fastest particle's path.  m = max |r - r_sort|: how
-    far any particle has moved since the particles were last sorted into cell order.
-    """
-    d0 = 0.0
-    m = 0.0
-    xlo = np.inf
-    xhi = -np.inf
-    ylo = np.inf
-    yhi = -np.inf
-    for i in range(x.shape[0]):
-        dx = periodic_dx(x[i] - xref[i], Lx)
-        dy = y[i] - yref[i]
-        d0 = max(d0, dx * dx + dy * dy)
-        xlo = min(xlo, dx)
-        xhi = max(xhi, dx)
-        ylo = min(ylo, dy)
-        yhi = max(yhi, dy)
-        sx = periodic_dx(x[i] - xsort[i], Lx)
-        sy = y[i] - ysort[i]
-        m = max(m, sx * sx + sy * sy)
-    wx = 0.5 * (xhi - xlo)
-    wy = 0.5 * (yhi - ylo)
-    return min(np.sqrt(d0), np.sqrt(wx * wx + wy * wy)), np.sqrt(m)

@@ -5,7 +5,7 @@ One step from (r^n, u^n):
 1. explicit stage: u* = u^n + dt (nu <lap u> + F), the viscous term sub-stepped when the diffusion
    limit is below dt (or solved implicitly); r* = r^n + dt u*;
 2. particle number density n* at r*, free-surface detection (mixed criterion, §2.2.2);
-3. implicit stage: the pressure Poisson equation with the PND-deviation source (``pressure.py``);
+3. implicit stage: the pressure Poisson equation with the PND-deviation source (``ppe.py``);
 4. correction: u^{n+1} = u* - (dt/rho) <grad P>, r^{n+1} = r* - (dt^2/rho) <grad P>;
 5. periodic wrap (§2.2.3) and the health checks.
 
@@ -21,13 +21,13 @@ import time as _time
 
 import numpy as np
 
-from . import boundaries, operators, pressure, stepper
+from . import boundaries, operators, ppe, sparse, stepper, viscosity
 from .cases import Layout, build
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
-from .neighbours import neighbour_list
+from .neighbours import displacement_bounds, neighbour_list
 from .scheme import RunParams, Scheme
 
 
@@ -40,24 +40,20 @@ class StepRejected(SimulationError):
     the caller may retry with a shorter dt (``Simulation.run`` does)."""
 
 
-_LAP = {"original": operators.LAP_ORIGINAL, "khayyer_gotoh": operators.LAP_HL,
-        "least_squares": operators.LAP_LS}
-_GRAD = {"pmin": operators.GRAD_PMIN, "paper": operators.GRAD_PAPER,
-         "corrected": operators.GRAD_CORRECTED}
-_WALLV = {"zero": operators.WALLV_ZERO, "mirror": operators.WALLV_MIRROR}
-
 # ppe_solver='auto': below this many unknowns the fused Jacobi-CG step (one compiled call, no
 # Python per step) is used instead of AMG-CG.  Measured with the quadratic initial guess (1 s of
 # each run, dt = 1e-4 s, wall time Jacobi vs AMG, CG iterations per step): 0.5 mm (~600
 # unknowns) channel 2 deg 6.2 vs 4.2 s (35 vs 2.2 its), 10 deg 7.7 vs 6.0 s; film 2 deg 5.7 vs
 # 5.1 s, 10 deg 6.5 vs 7.8 s; 0.8 mm (~240) channel 2 deg 1.9 vs 1.6 s, film 2 deg 1.8 vs 2.0 s.
-# (With the last pressure as the start, before the extrapolation, Jacobi had won at 0.5 mm.)
 AUTO_JACOBI_ROWS = 400
 
 #: The particles are sorted by cell again (with a list rebuild, forced then) once one has moved
-#: this many spacings since the last sort: every tenth rebuild at most, had the list been
-#: rebuilt whenever a particle moved half the default skin (the rule until session 9).
+#: this many spacings since the last sort: ten times half the default skin, so a sort is rare
+#: next to the list's rebuilds.
 RESORT_AFTER = 1.5
+
+#: Seconds between two progress lines of a run with ``progress`` (and one at its end).
+PROGRESS_EVERY = 10.0
 
 #: Timers of a run (``profile_phases``: one per phase).  'viscosity' holds the viscous stage and
 #: the pair pass at r*, which also sums the PND (``operators.pair_geometry``); 'pnd_surface' the
@@ -110,18 +106,18 @@ class Simulation:
         self.count = np.zeros(n)
         self.surface = np.zeros(n, dtype=np.bool_)
         self._buf = {k: np.zeros(n) for k in ("lu", "lv", "gx", "gy", "divu", "un", "vn")}
-        # P^{n-1}, P^{n-2} for the PPE's start (pressure.guess_rows), valid for _guess_avail steps
+        # P^{n-1}, P^{n-2} for the PPE's start (ppe.guess_rows), valid for _guess_avail steps
         self._h1, self._h2 = np.zeros(n), np.zeros(n)
-        self._guess_order = pressure.GUESS_ORDER[s.ppe_initial_guess]
+        self._guess_order = s.code("ppe_initial_guess")
         self._guess_avail = 0
         self._guess_dt = 0.0
         self.fx, self.fy = params.force
-        self.lap_mode = _LAP[s.laplacian]
-        self.clip_mode = {"never": 0, "always": 1, "free_surface": 2}[s.clip_negative_pressure]
-        self.lap_coef = self.lc.hl_coef if s.laplacian == "khayyer_gotoh" else self.lc.laplacian_coef
-        self.grad_mode = _GRAD[s.gradient]
-        self.wall_mode = _WALLV[s.wall_velocity]
-        self.d_over_n0 = 2.0 / self.lc.n0
+        self.lap_mode = s.code("laplacian")
+        self.clip_mode = s.code("clip_negative_pressure")
+        self.lap_coef = self.lc.viscous_coef(s.laplacian)
+        self.grad_mode = s.code("gradient")
+        self.wall_mode = s.code("wall_velocity")
+        self.d_over_n0 = self.lc.gradient_coef
         self.time = 0.0
         self.step_count = 0
         self.timers = dict.fromkeys(PHASES, 0.0)
@@ -134,7 +130,7 @@ class Simulation:
         self.dt_used: list[float] = []
         self.nsub_used: list[int] = []
         self._xref = None
-        self._common_key = None
+        self._groups_key = None
         self._amg = AMGSolver()
         self._vgroups = None  # the explicit viscous rows' groups, kept from step to step
         n_rows_max = int((self.kind != DUMMY).sum())
@@ -165,26 +161,26 @@ class Simulation:
             self._xsort, self._ysort = self.x.copy(), self.y.copy()
             self.resorts += 1
         self.start, self.nbr = start, nbr
-        # the buffers of the serial explicit Eq. 6 sub-steps (stepper.viscous_stage), with room
+        # the buffers of the serial explicit Eq. 6 sub-steps (viscosity.viscous_stage), with room
         # for the longest row; other steps never read them and get empty ones
-        cap = int(pressure.longest_row(start))
+        cap = int(sparse.longest_row(start))
         kept = (not PARALLEL and self.lap_mode == operators.LAP_ORIGINAL
                 and self.scheme.viscosity == "explicit")
         if self._vgroups is None or (kept and cap > self._vgroups_cap):
             self._vgroups_cap = cap + 4 if kept else 0
             m = int((self.kind == FLUID).sum()) if kept else 0
-            self._vgroups = pressure.viscous_group_buffers(m, self._vgroups_cap)
+            self._vgroups = viscosity.viscous_group_buffers(m, self._vgroups_cap)
         self._xref, self._yref = self.x.copy(), self.y.copy()
         self.rebuilds += 1
         self.timers["neighbours"] += _time.perf_counter() - t0
 
     def _list_upkeep(self):
         """(rebuild, resort) before a step.  The list is rebuilt when two particles may have
-        moved half a skin each relative to one another (``operators.displacement_bounds``),
+        moved half a skin each relative to one another (``neighbours.displacement_bounds``),
         and the particles are sorted again once one has moved ``RESORT_AFTER`` spacings since
         the last sort.  Both follow from the particles' paths alone, and the rows are in index
         order (``neighbours``), so no result depends on when the list is rebuilt."""
-        b, moved = operators.displacement_bounds(self.x, self.y, self._xref, self._yref,
+        b, moved = displacement_bounds(self.x, self.y, self._xref, self._yref,
                                                  self._xsort, self._ysort, self.Lx)
         resort = moved > RESORT_AFTER * self.l0
         return resort or b > 0.5 * self.scheme.skin * self.l0, resort
@@ -213,36 +209,56 @@ class Simulation:
     def _monotone_substeps(self, dt):
         """Sub-steps that keep every forward-Euler sub-step monotone for the particles as they
         are now, with a 10 % margin for their motion within the interval
-        (``pressure.monotone_substeps``)."""
+        (``viscosity.monotone_substeps``)."""
         _, ip, _, a, diag = self.viscous_operator()
-        return pressure.monotone_substeps(1.1 * dt, self.params.nu, ip, a, diag)
+        return viscosity.monotone_substeps(1.1 * dt, self.params.nu, ip, a, diag)
 
     def viscous_operator(self):
-        """The viscous operator at the current positions (``stepper.viscous_matrix``)."""
-        return stepper.viscous_matrix(self.x, self.y, self.kind, self.plane, self.normal,
-                                      self.start, self.nbr, self.re, self.Lx, self.lap_coef,
-                                      self.lap_mode, self.wall_mode, self.l0, self.surface)
+        """The viscous operator at the current positions (``viscosity.viscous_matrix``)."""
+        return viscosity.viscous_matrix(self._particles(), (self.start, self.nbr),
+                                        self._geometry(), self.lap_coef, self.lap_mode,
+                                        self.wall_mode, self.surface)
 
     # -- one step ---------------------------------------------------------------------------------
-    def _common_args(self, dt, nsub):
-        """The arguments ``predict`` and ``step_jacobi`` share, kept while dt, nsub, the body
-        force and the neighbour list (a rebuild may re-sort the particle arrays) stay the same."""
-        key = (dt, nsub, self.rebuilds, self.fx, self.fy)
-        if self._common_key != key:
-            self._common = self._make_common_args(dt, nsub)
-            self._common_key = key
-        return self._common
+    def _particles(self):
+        return tuple(stepper.Particles(x=self.x, y=self.y, u=self.u, v=self.v, p=self.p,
+                                       kind=self.kind, plane=self.plane, normal=self.normal))
 
-    def _make_common_args(self, dt, nsub):
-        s, prm, b = self.scheme, self.params, self._buf
-        return (self.start, self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode,
-                self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx, self.fy,
-                s.viscosity == "implicit", s.collision, s.collision_distance * self.l0,
-                s.collision_restitution, self.lc.n0, self.lc.count0, s.surface_beta_pnd,
-                s.surface_beta_count, self.pnd, self.count, self.surface, prm.rho, s.relaxation,
-                s.source == "mixed", self.mixed_pnd_weight(dt), self.lc.laplacian_coef,
-                s.compressibility * prm.rho / (dt * dt), b["divu"], b["un"], b["vn"],
-                *self._vgroups)
+    def _geometry(self):
+        return tuple(stepper.Geometry(re=self.re, Lx=self.Lx, l0=self.l0,
+                                      y_low=self.layout.y_low, y_high=self.layout.y_high))
+
+    def _groups(self, dt, nsub):
+        """The step kernels' argument groups (``stepper.py``): particles, neighbour list,
+        geometry, lattice, options, stepping, scratch and the kept viscous groups, as plain
+        tuples; kept while dt, nsub, the body force, the neighbour list (a rebuild may re-sort
+        the particle arrays) and the degree of the PPE's initial guess stay the same."""
+        key = (dt, nsub, self.rebuilds, self.fx, self.fy, self._guess_order_now())
+        if self._groups_key != key:
+            self._groups_now = self._make_groups(dt, nsub)
+            self._groups_key = key
+        return self._groups_now
+
+    def _make_groups(self, dt, nsub):
+        s, prm, b, lc = self.scheme, self.params, self._buf, self.lc
+        lattice = stepper.Lattice(n0=lc.n0, count0=lc.count0, d_over_n0=self.d_over_n0,
+                                  ppe_coef=lc.laplacian_coef, lap_coef=self.lap_coef)
+        options = stepper.Options(
+            lap_mode=self.lap_mode, wall_mode=self.wall_mode, grad_mode=self.grad_mode,
+            clip_mode=self.clip_mode, implicit=s.viscosity == "implicit", collision=s.collision,
+            coll_dist=s.collision_distance * self.l0, coll_e=s.collision_restitution,
+            beta_pnd=s.surface_beta_pnd, beta_count=s.surface_beta_count,
+            mixed=s.source == "mixed", nu=prm.nu, rho=prm.rho, gamma=s.relaxation,
+            rtol=s.ppe_rtol, maxiter=s.ppe_maxiter)
+        stepping = stepper.Stepping(
+            dt=dt, nsub=nsub, fx=self.fx, fy=self.fy, mixed_gamma=self.mixed_pnd_weight(dt),
+            diag_extra=s.compressibility * prm.rho / (dt * dt), vmax=self.l0 / dt,
+            guess_order=self._guess_order_now())
+        scratch = stepper.Scratch(pnd=self.pnd, count=self.count, surface=self.surface,
+                                  divu=b["divu"], un=b["un"], vn=b["vn"], gx=b["gx"],
+                                  gy=b["gy"], h1=self._h1, h2=self._h2)
+        return (self._particles(), (self.start, self.nbr), self._geometry(), tuple(lattice),
+                tuple(options), tuple(stepping), tuple(scratch), self._vgroups)
 
     def step(self, dt: float, nsub: int = 1):
         """Advance one time step of length dt with nsub explicit viscous sub-steps."""
@@ -278,43 +294,43 @@ class Simulation:
         return dt / s.mixed_pnd_time if s.mixed_pnd_time > 0 else s.mixed_pnd_weight
 
     def _step(self, dt, nsub):
-        s, b = self.scheme, self._buf
+        """One step: ``stepper.step_jacobi`` in one call, or ``stepper.predict``, the AMG solve
+        and ``stepper.correct``; with ``profile_phases``, ``_step_phased``."""
         if self.profile_phases:
             return self._step_phased(dt, nsub)
         T = self.timers
-        vmax = self.l0 / dt
         t0 = _time.perf_counter()
-        common = self._common_args(dt, nsub)
+        groups = self._groups(dt, nsub)
         if self._use_jacobi:
-            it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(
-                self.x, self.y, self.u, self.v, self.p, self.kind, self.plane, self.normal,
-                *common, s.ppe_rtol, s.ppe_maxiter, self.clip_mode, self.grad_mode,
-                b["gx"], b["gy"], self.layout.y_low, self.layout.y_high, vmax, self._h1,
-                self._h2, self._guess_order_now())
+            it, res, nrow, vres, viters, bad, code = stepper.step_jacobi(*groups)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             T["step_fused"] += _time.perf_counter() - t0
         else:
-            (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres,
-             viters) = stepper.predict(self.x, self.y, self.u, self.v, self.kind, self.plane,
-                                       self.normal, *common)
+            P, N, G, L, O, S, W, V = groups
+            pairs, row, nrow, cols, vals, counts, rhs, vres, viters = stepper.predict(*groups)
             t1 = _time.perf_counter()
-            sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row,
-                                      nrow)
-            key = pressure.row_keys(row, nrow, self.ids)
-            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
-                                          s.ppe_maxiter)
+            it, res, sol = self._solve_ppe(row, nrow, cols, vals, counts, rhs)
             self._after_ppe(dt, it, res, nrow, vres, viters)
             t2 = _time.perf_counter()
-            bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj,
-                                        dx, dy, f, self.kind, self.d_over_n0, self.grad_mode,
-                                        b["gx"], b["gy"], self.x, self.y, self.u, self.v, dt,
-                                        self.params.rho, self.Lx, self.layout.y_low,
-                                        self.layout.y_high, vmax)
+            bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)
             T["step_fused"] += t1 - t0 + _time.perf_counter() - t2
             T["ppe_solve"] += t2 - t1
         self.time += dt
         self.step_count += 1
         self._raise_health(bad, code, dt)
+
+    def _solve_ppe(self, row, nrow, cols, vals, counts, rhs):
+        """Stage 5: the PPE solved from the extrapolated pressure (``ppe.guess_rows``) by
+        Jacobi-CG or AMG-CG; returns (iterations, relative residual, solution)."""
+        s = self.scheme
+        sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
+        if self._use_jacobi:
+            it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
+        else:
+            key = ppe.row_keys(row, nrow, self.ids)
+            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
+                                          s.ppe_maxiter)
+        return it, res, sol
 
     def _after_ppe(self, dt, it, res, nrow, vres, viters):
         s = self.scheme
@@ -334,53 +350,24 @@ class Simulation:
         self.ppe_iters.append(it)
 
     def _step_phased(self, dt, nsub):
-        """The same step as ``step``, one phase per call, timing each phase (benchmarks)."""
-        s, prm, b, T = self.scheme, self.params, self._buf, self.timers
-        x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
+        """The step of ``_step`` stage by stage (the stage kernels ``predict`` and
+        ``step_jacobi`` run in one call), timing each phase (benchmarks).  'viscosity' holds
+        stages 1-2, 'pnd_surface' 3, 'ppe_assembly' 4, 'ppe_solve' 5, 'correction' 6."""
+        T = self.timers
+        groups = self._groups(dt, nsub)
+        P, N, G, L, O, S, W, V = groups
         t0 = _time.perf_counter()
-        vres, viters = stepper.viscous_stage(
-            x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
-            self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
-            self.fy, s.viscosity == "implicit", self.surface, *self._vgroups)
-        stepper._move(x, y, u, v, kind, dt)
-        # the pair pass writes the PND and neighbour count too (as in stepper.predict)
-        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
-            x, y, kind, self.start, self.nbr, self.re, self.Lx, s.collision, self.pnd,
-            self.count)
-        if s.collision:
-            operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind,
-                                s.collision_distance * self.l0, s.collision_restitution, dt,
-                                b["un"], b["vn"])
-            ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
-                x, y, kind, self.start, self.nbr, self.re, self.Lx, False, self.pnd,
-                self.count)
+        vres, viters = viscosity.viscous_stage(P, N, G, L, O, S, self.surface, V)
+        pairs = stepper.provisional_pairs(P, N, G, O, S, W)
         t1 = _time.perf_counter()
-        boundaries.free_surface(self.pnd, self.count, kind, self.lc.n0, self.lc.count0,
-                                s.surface_beta_pnd, s.surface_beta_count, self.surface)
+        stepper.free_surface(P, L, O, W)
         t2 = _time.perf_counter()
-        row, nrow = pressure.unknown_rows(kind, self.surface)
-        mixed = s.source == "mixed"
-        if mixed:
-            operators.divergence(ps, pe, pj, dx, dy, f, u, v, self.d_over_n0, b["divu"])
-        rhs = pressure.ppe_source(self.pnd, b["divu"], row, nrow, self.lc.n0, dt, prm.rho,
-                                  s.relaxation, mixed, self.mixed_pnd_weight(dt))
-        cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow,
-                                                       self.lc.laplacian_coef,
-                                                       s.compressibility * prm.rho / (dt * dt))
+        row, nrow, cols, vals, counts, rhs = stepper.ppe_system(pairs, P, L, O, S, W)
         t3 = _time.perf_counter()
-        sol = pressure.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
-        if self._use_jacobi:
-            it, res = pressure.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
-        else:
-            key = pressure.row_keys(row, nrow, self.ids)
-            it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
-                                          s.ppe_maxiter)
+        it, res, sol = self._solve_ppe(row, nrow, cols, vals, counts, rhs)
         self._after_ppe(dt, it, res, nrow, vres, viters)
         t4 = _time.perf_counter()
-        bad, code = stepper.correct(sol, row, self.p, self.clip_mode, self.surface, ps, pe, pj, dx,
-                                    dy, f, kind, self.d_over_n0, self.grad_mode, b["gx"],
-                                    b["gy"], x, y, u, v, dt, prm.rho, self.Lx,
-                                    self.layout.y_low, self.layout.y_high, self.l0 / dt)
+        bad, code = stepper.correct(sol, row, pairs, P, G, L, O, S, W)
         t5 = _time.perf_counter()
         for name, t in (("viscosity", t1 - t0), ("pnd_surface", t2 - t1),
                         ("ppe_assembly", t3 - t2), ("ppe_solve", t4 - t3),
@@ -391,20 +378,20 @@ class Simulation:
         self._raise_health(bad, code, dt)
 
     def _raise_health(self, i, code, dt):
-        if code == 0:
+        if code == stepper.HEALTHY:
             return
         where = (f"step {self.step_count} (t = {self.time:.6g} s), particle {int(self.ids[i])} "
                  f"at (x, y) = ({self.x[i]:.6g}, {self.y[i]:.6g}) m")
-        if code == 1:
+        if code == stepper.NOT_FINITE:
             why = "its position, velocity or pressure is not finite (NaN or inf)"
-        elif code == 2:
+        elif code == stepper.CROSSED_WALL:
             why = (f"it crossed a wall or left the domain (fluid must stay within "
                    f"{self.layout.y_low:g} < y < {self.layout.y_high:g} m)")
         else:
             speed = math.hypot(self.u[i], self.v[i])
             why = (f"its speed {speed:.3g} m/s moves it more than one spacing per step "
                    f"(dt = {dt:.3g} s): the run is unstable; lower dt_max or courant")
-        raise (SimulationError if code == 1 else StepRejected)(f"{where}: {why}")
+        raise (SimulationError if code == stepper.NOT_FINITE else StepRejected)(f"{where}: {why}")
 
     # -- run --------------------------------------------------------------------------------------
     def run(self, t_end: float | None = None, output_interval: float | None = None,
@@ -449,8 +436,8 @@ class Simulation:
         """run()'s loop over output intervals (after the last one recorded in ``rec``); closes
         ``first_step`` after the first step."""
         last_print = wall0
-        k0, steps0 = len(rec.times) - 1, self.step_count
-        for k in range(k0 + 1, n_out + 1):
+        self._eta_start = None  # (wall clock, step count, time) after the first step
+        for k in range(len(rec.times), n_out + 1):
             dt, steps, nsub = self.choose_dt(interval)
             self.dt_used.append(dt)
             self.nsub_used.append(nsub)
@@ -478,6 +465,7 @@ class Simulation:
                 if self._first_step_end is None:
                     first_step.close()
                     self._first_step_end = (_time.perf_counter(), self.step_count)
+                    self._eta_start = (*self._first_step_end, self.time)
                     # phases: the later steps (and those of a restored run before its checkpoint)
                     self.timers = dict(getattr(self, "_timers_before", None)
                                        or dict.fromkeys(self.timers, 0.0))
@@ -494,12 +482,22 @@ class Simulation:
             if max_steps is not None and self.step_count >= max_steps:
                 break
             now = _time.perf_counter()
-            if self.progress and (now - last_print > 10.0 or k == n_out):
-                rate = (self.step_count - steps0) / (now - wall0)
-                left = (now - wall0) * (n_out - k) / (k - k0)
+            if self.progress and (now - last_print > PROGRESS_EVERY or k == n_out):
                 print(f"[mpsflow] t = {self.time:.4g} / {t_end:g} s, step {self.step_count}, "
-                      f"{rate:.0f} steps/s, about {left:.0f} s left", file=sys.stderr, flush=True)
+                      f"{self._progress_rate(now, t_end)}", file=sys.stderr, flush=True)
                 last_print = now
+
+    def _progress_rate(self, now, t_end):
+        """The progress line's speed and time left, from the steps after the first (which
+        compiles or loads the kernels, so it would count the compile as running speed)."""
+        if self._eta_start is None:
+            return "time left: estimated after the first steps"
+        w1, n1, t1 = self._eta_start
+        if now <= w1 or self.time <= t1:
+            return "time left: estimated after the first steps"
+        rate = (self.step_count - n1) / (now - w1)
+        left = (now - w1) * (t_end - self.time) / (self.time - t1)
+        return f"{rate:.0f} steps/s, about {left:.0f} s left"
 
     def stats(self):
         it = np.asarray(self.ppe_iters) if self.ppe_iters else np.zeros(1)

@@ -1,21 +1,60 @@
-"""One MPS step (paper §2.3) fused into a few compiled calls.
+"""One MPS step (paper §2.3) as a sequence of compiled stages.
 
-``predict`` does the explicit stage and builds the PPE (viscosity + body force, provisional
-positions, particle number density, free surface, matrix and source); ``correct`` applies the
-solved pressure (gradient, velocity and position correction, periodic wrap, health check).  With
-the Jacobi-CG solver ``step_jacobi`` runs the whole step in one call, so small problems pay no
-Python overhead per step.  The numerics are those of the phase-by-phase path in ``solver.py``
-(kept for timing each phase); the tests check the two agree bitwise.
+The stages, in order:
+
+1. ``viscosity.viscous_stage``: u* = u^n + dt (nu <lap u> + F) at fixed positions;
+2. ``provisional_pairs``: r* = r^n + dt u*, the pairs at r* with the particle number density
+   (and the collision model, if on);
+3. ``boundaries.free_surface``: the free-surface flags (§2.2.2);
+4. ``ppe_system``: the PPE's unknowns, source and matrix at r*;
+5. the PPE solve (Jacobi-CG here, or ``linsolve.AMGSolver``), started from the pressure
+   extrapolated in time (``ppe.guess_rows``);
+6. ``correct``: the pressure to the particles, gradient, velocity and position correction,
+   periodic wrap, health check.
+
+``predict`` runs stages 1-4 in one compiled call, ``step_jacobi`` the whole step (so small
+problems pay no Python per step); ``solver.Simulation`` calls ``predict``, the AMG solve and
+``correct`` for larger ones, and with ``profile_phases`` each stage on its own, timing it.
+
+The kernels take their arguments in the named groups below (plain tuples: numba's dispatcher
+types a tuple of arrays in C, a namedtuple in Python, some 2 us per group and call).  Every
+kernel unpacks a group in the order of its fields; ``solver.Simulation`` builds them.
 """
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from numba import prange
 
-from . import boundaries, operators, pressure
-from .jit import PARALLEL, kernel
+from . import boundaries, operators, ppe, sparse, viscosity
+from .jit import kernel
 from .kernels import FLUID
+
+#: The particles' state and kinds, with the wall plane and normal of boundary particles.
+Particles = namedtuple("Particles", "x y u v p kind plane normal")
+#: The Verlet list (``neighbours.neighbour_list``).
+NeighbourList = namedtuple("NeighbourList", "start nbr")
+#: Lengths: effective radius, periodic length, spacing, the fluid's bounds in y.
+Geometry = namedtuple("Geometry", "re Lx l0 y_low y_high")
+#: Lattice constants (Eqs. 4, 7, 9) and the prefactors of the PPE's and the viscous Laplacian.
+Lattice = namedtuple("Lattice", "n0 count0 d_over_n0 ppe_coef lap_coef")
+#: The scheme's options as the kernels take them (codes of ``scheme.CODES``, flags, numbers).
+Options = namedtuple("Options", "lap_mode wall_mode grad_mode clip_mode implicit collision "
+                                "coll_dist coll_e beta_pnd beta_count mixed nu rho gamma rtol "
+                                "maxiter")
+#: What changes with dt: sub-steps, body force, the mixed source's PND weight, the PPE's
+#: compressibility term alpha rho / dt^2, the speed bound l0 / dt, the initial guess's degree.
+Stepping = namedtuple("Stepping", "dt nsub fx fy mixed_gamma diag_extra vmax guess_order")
+#: Per-particle work arrays the step writes: PND, neighbour count, free-surface flags,
+#: divergence, collision velocities, pressure gradient, the pressure history of the guess.
+Scratch = namedtuple("Scratch", "pnd count surface divu un vn gx gy h1 h2")
+#: The pairs at r* (``operators.pair_geometry``).
+Pairs = namedtuple("Pairs", "ps pe pj dx dy r w f")
+
+#: The codes of ``health``: all well, a non-finite state, a particle that crossed a wall or left
+#: the domain, one that moved faster than the stability bound.
+HEALTHY, NOT_FINITE, CROSSED_WALL, TOO_FAST = 0, 1, 2, 3
 
 
 @kernel(parallel=True)
@@ -40,112 +79,101 @@ def _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho):
 
 @kernel()
 def health(x, y, u, v, p, kind, y_low, y_high, vmax):
-    """First bad particle and why: 1 non-finite state, 2 crossed a wall / left the domain,
-    3 moved faster than the stability bound ``vmax``; (-1, 0) when all is well."""
+    """(first bad fluid particle, why): ``NOT_FINITE``, ``CROSSED_WALL`` (y outside
+    (y_low, y_high)) or ``TOO_FAST`` (|u| > ``vmax``); (-1, ``HEALTHY``) when all is well."""
     for i in range(x.shape[0]):
         if kind[i] != FLUID:
             continue
         if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
                 and math.isfinite(v[i]) and math.isfinite(p[i])):
-            return i, 1
+            return i, NOT_FINITE
         if y[i] <= y_low or y[i] >= y_high:
-            return i, 2
+            return i, CROSSED_WALL
         if u[i] * u[i] + v[i] * v[i] > vmax * vmax:
-            return i, 3
-    return -1, 0
+            return i, TOO_FAST
+    return -1, HEALTHY
 
 
 @kernel()
-def viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-                   l0, surface):
-    """The viscous operator at the current positions (``pressure.viscous_operator``): pairs,
-    Laplacian weights (Eq. 6 straight from the kernel, the others by
-    ``operators.laplacian_weights``) and the sparse form."""
-    if lap_mode == operators.LAP_ORIGINAL:
-        return pressure.viscous_operator_eq6(x, y, kind, start, nbr, re, Lx, lap_coef, plane,
-                                             normal, wall_mode, l0)
-    ps, pe, pj, dx, dy, r, w, _ = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
-    c = operators.laplacian_weights(ps, pe, pj, dx, dy, r, w, kind, surface, re, lap_coef,
-                                    lap_mode, l0, True)
-    return pressure.viscous_operator(ps, pe, pj, c, 1.0, y, kind, plane, normal, wall_mode, l0)
-
-
-@kernel()
-def viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                  wall_mode, l0, nu, dt, nsub, fx, fy, implicit, surface, vslots, vmeta, vcols,
-                  vvals):
-    """u* = u^n + dt (nu <lap u> + F) at fixed positions.  Returns (the implicit solver's worst
-    relative residual, its total iterations); explicit: (0, nsub).  ``vslots`` .. ``vvals``:
-    the explicit rows' groups kept from the last step (``pressure.viscous_group_buffers``)."""
-    if not implicit:
-        if lap_mode == operators.LAP_ORIGINAL:  # the paper's scheme: rows straight from pairs
-            if PARALLEL:  # a parallel pass, grouped anew
-                fidx, groups, d = pressure.viscous_groups_eq6(
-                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0)
-            else:  # serial: the groups kept from the last step, rows written in place
-                fidx, groups, d = pressure.viscous_groups_eq6_kept(
-                    x, y, kind, start, nbr, re, Lx, lap_coef, plane, normal, wall_mode, l0,
-                    vslots, vmeta, vcols, vvals)
-        else:
-            fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                                 lap_coef, lap_mode, wall_mode, l0, surface)
-            groups = pressure.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
-        pressure.explicit_viscous_substeps_at(groups, d, u, v, fidx, nu, dt / nsub, nsub, fx, fy)
-        return 0.0, nsub
-    fidx, ip, ind, a, d = viscous_matrix(x, y, kind, plane, normal, start, nbr, re, Lx,
-                                         lap_coef, lap_mode, wall_mode, l0, surface)
-    uf = u[fidx]
-    vf = v[fidx]
-    worst = 0.0
-    iters = 0
-    mcols, mvals = pressure.csr_to_ell(*pressure.implicit_viscous_matrix(ip, ind, a, d, nu * dt))
-    for comp in range(2):
-        sol = uf if comp == 0 else vf
-        rhs = sol + dt * (fx if comp == 0 else fy)
-        it, res = pressure.pcg_ell(mcols, mvals, rhs, sol, 1e-12, 1000)
-        iters += it
-        if res > worst:
-            worst = res
-    for r in range(fidx.shape[0]):  # element by element: a fancy-index assignment compiles
-        u[fidx[r]] = uf[r]  # numba's shape-mismatch message, 3 s of a cold compile
-        v[fidx[r]] = vf[r]
-    return worst, iters
-
-
-@kernel()
-def predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode, wall_mode,
-            l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0, count0,
-            beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed, mixed_gamma, ppe_coef,
-            diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals):
-    """Explicit stage and PPE assembly; returns the pairs at r*, the rows and the system (the
-    matrix in ELL form: ``pressure.assemble_ppe_ell``)."""
-    vres, viters = viscous_stage(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef,
-                                 lap_mode, wall_mode, l0, nu, dt, nsub, fx, fy, implicit,
-                                 surface, vslots, vmeta, vcols, vvals)
+def provisional_pairs(particles, nlist, geometry, options, stepping, scratch):
+    """Stage 2: the provisional positions r* = r^n + dt u* and their pairs (``Pairs``), with
+    the PND and neighbour count into ``scratch`` (summed in the pair pass); with the collision
+    model on, the collisions move the particles and the pairs are taken anew."""
+    x, y, u, v, p, kind, plane, normal = particles
+    start, nbr = nlist
+    re, Lx, l0, y_low, y_high = geometry
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
     _move(x, y, u, v, kind, dt)
-    ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                         collision, pnd, count)
+    pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, collision, pnd, count)
     if collision:
-        operators.collision(ps, pe, pj, dx, dy, r, x, y, u, v, kind, coll_dist, coll_e, dt, un,
-                            vn)
-        ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(x, y, kind, start, nbr, re, Lx,
-                                                             False, pnd, count)
-    boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
-    row, nrow = pressure.unknown_rows(kind, surface)
-    if mixed:
-        operators.divergence(ps, pe, pj, dx, dy, f, u, v, 2.0 / n0, divu)
-    rhs = pressure.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
-    cols, vals, counts = pressure.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
-                                                   diag_extra)
-    return (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, counts, rhs, vres, viters)
+        operators.collision(pairs, x, y, u, v, kind, coll_dist, coll_e, dt, un, vn)
+        pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, False, pnd, count)
+    return pairs
 
 
 @kernel()
-def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over_n0, grad_mode,
-            gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax):
-    """Pressure to particles (clipped per ``pressure.clip_now``): gradient, corrector, wrap;
-    returns the health check."""
-    pressure.scatter_rows(sol, row, p, pressure.clip_now(clip_mode, surface))
+def free_surface(particles, lattice, options, scratch):
+    """Stage 3: the free-surface flags into ``scratch`` (``boundaries.free_surface``)."""
+    x, y, u, v, p, kind, plane, normal = particles
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
+
+
+@kernel()
+def ppe_system(pairs, particles, lattice, options, stepping, scratch):
+    """Stage 4: the PPE at r*: (row, nrow, cols, vals, counts, rhs), the matrix in ELL form
+    (``ppe.assemble_ppe_ell``) and the source (``ppe.ppe_source``; the mixed source's
+    divergence into ``scratch``)."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
+    x, y, u, v, p, kind, plane, normal = particles
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    row, nrow = ppe.unknown_rows(kind, surface)
+    if mixed:
+        operators.divergence(ps, pe, pj, dx, dy, f, u, v, d_over_n0, divu)
+    rhs = ppe.ppe_source(pnd, divu, row, nrow, n0, dt, rho, gamma, mixed, mixed_gamma)
+    cols, vals, counts = ppe.assemble_ppe_ell(ps, pe, pj, w, kind, row, nrow, ppe_coef,
+                                              diag_extra)
+    return row, nrow, cols, vals, counts, rhs
+
+
+@kernel()
+def predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
+    """Stages 1-4: returns (pairs, row, nrow, cols, vals, counts, rhs, viscous residual,
+    viscous iterations)."""
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    vres, viters = viscosity.viscous_stage(particles, nlist, geometry, lattice, options,
+                                           stepping, surface, vgroups)
+    pairs = provisional_pairs(particles, nlist, geometry, options, stepping, scratch)
+    free_surface(particles, lattice, options, scratch)
+    row, nrow, cols, vals, counts, rhs = ppe_system(pairs, particles, lattice, options,
+                                                    stepping, scratch)
+    return pairs, row, nrow, cols, vals, counts, rhs, vres, viters
+
+
+@kernel()
+def correct(sol, row, pairs, particles, geometry, lattice, options, stepping, scratch):
+    """Stage 6: the solution ``sol`` of the PPE rows ``row`` to the particles (negative values
+    clipped per ``ppe.clip_now``), the gradient, the corrector, the periodic wrap; returns the
+    health check (bad particle, code)."""
+    ps, pe, pj, dx, dy, r, w, f = pairs
+    x, y, u, v, p, kind, plane, normal = particles
+    re, Lx, l0, y_low, y_high = geometry
+    n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    ppe.scatter_rows(sol, row, p, ppe.clip_now(clip_mode, surface))
     operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
     _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
     boundaries.wrap_periodic(x, Lx)
@@ -153,24 +181,20 @@ def correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, d_over
 
 
 @kernel()
-def step_jacobi(x, y, u, v, p, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist, coll_e, n0,
-                count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma, mixed,
-                mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta, vcols, vvals, rtol,
-                maxiter, clip_mode, grad_mode, gx, gy, y_low, y_high, vmax, h1, h2, guess_order):
-    """A whole step with the Jacobi-CG pressure solve, started from the extrapolated pressure
-    (``pressure.guess_rows``; ``h1``, ``h2`` its history).  Returns (ppe iterations, ppe residual,
+def step_jacobi(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
+    """A whole step with the Jacobi-CG pressure solve.  Returns (ppe iterations, ppe residual,
     number of PPE rows, viscous residual, viscous iterations, bad particle, health code)."""
-    (ps, pe, pj, dx, dy, f, row, nrow, cols, vals, _, rhs, vres,
-     viters) = predict(x, y, u, v, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
-                       wall_mode, l0, nu, dt, nsub, fx, fy, implicit, collision, coll_dist,
-                       coll_e, n0, count0, beta_pnd, beta_count, pnd, count, surface, rho, gamma,
-                       mixed, mixed_gamma, ppe_coef, diag_extra, divu, un, vn, vslots, vmeta,
-                       vcols, vvals)
-    sol = pressure.guess_rows(p, h1, h2, guess_order, row, nrow)
-    it, res = pressure.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
+    (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
+     beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
+    (pairs, row, nrow, cols, vals, _, rhs, vres,
+     viters) = predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups)
+    x, y, u, v, p, kind, plane, normal = particles
+    dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
+    it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
-        return it, res, nrow, vres, viters, -1, 0
-    bad, code = correct(sol, row, p, clip_mode, surface, ps, pe, pj, dx, dy, f, kind, 2.0 / n0,
-                        grad_mode, gx, gy, x, y, u, v, dt, rho, Lx, y_low, y_high, vmax)
+        return it, res, nrow, vres, viters, -1, HEALTHY
+    bad, code = correct(sol, row, pairs, particles, geometry, lattice, options, stepping,
+                        scratch)
     return it, res, nrow, vres, viters, bad, code
