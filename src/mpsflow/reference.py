@@ -29,7 +29,7 @@ from . import io as _io
 #: leaves them out (``manifest.json`` names the host)
 VOLATILE_TABLES = ("cost.csv",)
 #: columns that name a cell (row keys) wherever they appear in a table
-KEY_COLUMNS = ("id", "variant", "normal_gravity_scale", "scheme_dt_max", "L", "case",
+KEY_COLUMNS = ("id", "run", "row", "variant", "normal_gravity_scale", "scheme_dt_max", "L", "case",
                "comparison", "angle", "spacing", "seed")
 
 

@@ -1,6 +1,10 @@
 """End-to-end: the real Snakefile on config/quick.yaml, outputs opened with xarray."""
+import json
 import os
 import re
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -176,3 +180,37 @@ def test_ablation_target(quick_results, tmp_path):
         assert list(s["variant"].values) == ["paper", "pmin"]
         assert list(s["normal_gravity_scale"].values) == [0.0, 1.0]
         assert np.isfinite(s["error_pct"]).all()
+
+
+def test_reference_target_writes_and_compares(quick_results, tmp_path):
+    """`snakemake reference` on the quick study (tiny particle runs): docs/results holds every
+    table of results/tables it names, the manifest, and compare-reference finds nothing moved;
+    an edited cell of the fresh tables is reported."""
+    cfg = yaml.safe_load(QUICK.read_text())
+    cfg["particles"] = {"presets": ["paper"], "case": "poiseuille", "angle": 5, "spacing": 0.001,
+                        "t_end": 0.04, "output_interval": 0.02, "snapshot_interval": 0.02,
+                        "times": [0.02, 0.04], "rows": [1, 6], "force_window_start": 0.0}
+    conf = tmp_path / "reference.yaml"
+    conf.write_text(yaml.safe_dump(cfg))
+    res = snakemake(quick_results, "reference", "-j2", configfile=conf)
+    assert res.returncode == 0, res.stderr[-3000:]
+    ref = quick_results / "docs/results"
+    manifest = json.loads((ref / "manifest.json").read_text())
+    for rel in manifest["files"]:
+        name = rel.removeprefix("tables/")
+        assert (ref / rel).read_text() == (quick_results / "results/tables" / name).read_text()
+    assert {"tables/claims.csv", "tables/error_measures.csv",
+            "tables/mechanism_sliding.csv"} <= set(manifest["files"])
+    assert manifest["runs"]["main"]["n_runs"] == 4
+    assert "Claims" in (ref / "README.md").read_text()
+    cmd = [sys.executable, "-m", "mpsflow", "compare-reference"]
+    same = subprocess.run(cmd, cwd=quick_results, capture_output=True, text=True)
+    assert same.returncode == 0, same.stdout + same.stderr
+    fresh = tmp_path / "fresh"
+    shutil.copytree(quick_results / "results/tables", fresh)
+    err = pd.read_csv(fresh / "error_pct.csv")
+    err.iloc[0, 3] = 2 * float(err.iloc[0, 3])
+    err.to_csv(fresh / "error_pct.csv", index=False)
+    moved = subprocess.run(cmd + ["--results", str(fresh)], cwd=quick_results,
+                           capture_output=True, text=True)
+    assert moved.returncode == 1 and "error_pct.csv [case=poiseuille" in moved.stdout
