@@ -204,3 +204,59 @@ def test_an_edit_of_a_callee_module_recompiles_its_cached_callers(tmp_path):
     f.write_text(edited)
     unwrapped = pairs()
     assert unwrapped < wrapped
+
+
+def test_kernel_refuses_fastmath():
+    with pytest.raises(TypeError, match="fastmath"):
+        jit.kernel(fastmath=True)
+
+
+_ASM = """
+import json
+import numpy as np
+from numba import njit, types as t
+from mpsflow import linsolve, pressure
+
+m2i, m2f = t.Array(t.int32, 2, "C"), t.Array(t.float64, 2, "C")
+f1, i1, l1 = t.Array(t.float64, 1, "C"), t.Array(t.int32, 1, "C"), t.Array(t.int64, 1, "C")
+
+
+@njit(fastmath=True)
+def reassociated(cols, vals, x, b, out):  # the residual as fastmath compiles it
+    n, width = cols.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[i, k] * x[np.uint64(cols[i, k])]
+        out[i] = b[i] - s
+
+
+def gathers(fn, sig):
+    fn.compile(sig)
+    lines = fn.inspect_asm(sig).splitlines()
+    return sum("gather" in ln.split()[0] for ln in lines if ln.startswith("\\t") and ln.split())
+
+
+print(json.dumps({
+    "control": gathers(reassociated, (m2i, m2f, f1, f1, f1)),
+    "residual": gathers(linsolve._ell_residual, (m2i, m2f, f1, f1, f1)),
+    "smoother": gathers(linsolve._gs, (m2i, m2f, f1, f1, f1, t.boolean)),
+    "product": gathers(pressure._spmv_ell, (m2i, m2f, f1, f1)),
+    "csr product": gathers(pressure._spmv, (l1, i1, f1, f1, f1)),
+}))
+"""
+
+
+@pytest.mark.parametrize("cpu", ["icelake-server", "znver4"])
+def test_v_cycle_kernels_have_no_gathers_on_an_avx512_target(cpu, tmp_path):
+    """The V-cycle's smoother and residual and the CG product, compiled (not run) for an
+    AVX-512 processor: scalar row sums, no gather instruction; the same residual compiled with
+    fastmath does gather there (the control: the target does have them)."""
+    env = dict(os.environ, NUMBA_CPU_NAME=cpu, NUMBA_CPU_FEATURES="",
+               NUMBA_CACHE_DIR=str(tmp_path), NUMBA_NUM_THREADS="1")
+    res = subprocess.run([sys.executable, "-c", _ASM], env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    counts = json.loads(res.stdout.strip().splitlines()[-1])
+    assert counts.pop("control") > 0
+    assert counts == dict.fromkeys(counts, 0)

@@ -229,8 +229,11 @@ def test_ell_form_gives_the_csr_products():
     x = np.random.default_rng(1).standard_normal(ip.size - 1)
     ref = sp.csr_matrix((a, ind, ip), shape=(ip.size - 1,) * 2) @ x
     out = np.empty_like(x)
-    pressure.ell_product_fast(cols, vals, x, out)
+    pressure._spmv_ell(cols, vals, x, out)
     np.testing.assert_allclose(out, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
+    csr = np.empty_like(x)  # each row in stored order, then the padding's zeros: the same bits
+    pressure._spmv(ip.astype(np.int64), ind.astype(np.int32), a, x, csr)
+    np.testing.assert_array_equal(out, csr)
 
 
 def test_monotone_substeps_keep_the_maximum_principle():

@@ -22,6 +22,18 @@ compiled code can reach (``NUMERIC_MODULES``), and an edit of any of them recomp
 kernel once (about 40 s for a 0.2 mm run) instead of leaving stale code in the cache.  Edits of
 the other modules (analysis, plots, CLI) keep the cache.
 
+No kernel is compiled with ``fastmath`` (``kernel`` refuses it).  It lets LLVM reassociate a
+row sum over gathered neighbours, ``s += a[k] * x[col[k]]``, and vectorise it, and what that
+gives depends on the processor that compiles it: on one with AVX-512 the vectoriser emits gather
+instructions (``vgatherdpd``, masked, 256- or 512-bit by the CPU's preferred width); on one
+without it, scalar loads packed into vectors.  Gathers cost several times more on Intel cores
+that carry the Gather Data Sampling microcode (Skylake to Ice Lake and Tiger Lake): the
+multigrid V-cycle ran 4x slower per particle on an Ice Lake Xeon than on a Zen 2, the rest of
+the step as fast.  The summation order, so the last bits, also followed the vector width.  The
+row sums in stored order are scalar code on every x86 target, no slower where gathers are cheap
+(``benchmarks/README.md``), and give the same bits on every host
+(``tests/test_jit.py::test_v_cycle_kernels_have_no_gathers_on_an_avx512_target``).
+
 ``madd_pair`` is an intrinsic for the kernels' hot loops: a two-lane multiply and add on an
 interleaved (u, v) pair, the scalar operations to the last bit.
 """
@@ -74,7 +86,11 @@ def kernel(*, parallel: bool = False, name: str | None = None, **flags):
     """``njit(cache=True, **flags)``, parallel if ``parallel`` and the process has threads.
 
     ``name``: the kernel's name (a factory-made function needs one of its own, so a cache index
-    of its own: ``pressure.cached_kernel``)."""
+    of its own: ``pressure.cached_kernel``).  ``fastmath`` is refused (see the module
+    docstring)."""
+    if "fastmath" in flags:
+        raise TypeError("jit.kernel: fastmath is not allowed (reassociated sums compile to "
+                        "host-dependent code and bits: see mpsflow.jit)")
 
     def decorate(py_func):
         if name is not None:

@@ -3,9 +3,11 @@
 The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matrices) comes from
 pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND_PASS``; or
 smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
-sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows, which
-vectorise) for the smoother and the residuals.  The PPE matrix changes a little every step while its unknowns stay
-the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
+sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows) for
+the smoother and the residuals.  Every row sum runs in its stored order with IEEE rounding (no
+``fastmath``: ``jit.kernel``), so the loops compile to the same scalar code, and give the same
+bits, on every x86 processor.  The PPE matrix changes a little every step while its unknowns
+stay the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
 always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
 permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
 flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
@@ -26,10 +28,10 @@ import numpy as np
 from scipy.sparse import diags as sp_diags
 
 from .jit import kernel
-from .pressure import _dot, _spmv, csr_to_ell, ell_product_fast, ell_to_csr
+from .pressure import _dot, _spmv, _spmv_ell, csr_to_ell, ell_to_csr
 
 
-@kernel(fastmath=True)
+@kernel()
 def _ell_residual(cols, vals, x, b, out):
     n, width = cols.shape
     for i in range(n):
@@ -39,7 +41,7 @@ def _ell_residual(cols, vals, x, b, out):
         out[i] = b[i] - s
 
 
-@kernel(fastmath=True, inline="always")
+@kernel(inline="always")
 def _gs_row(cols, vals, inv, x, b, i):
     width = cols.shape[1]
     s = 0.0
@@ -48,7 +50,7 @@ def _gs_row(cols, vals, inv, x, b, i):
     x[i] = (b[i] - s) * inv[i]
 
 
-@kernel(fastmath=True)
+@kernel()
 def _gs(cols, vals, inv, x, b, forward):
     """One Gauss-Seidel sweep on an ELL matrix whose rows store their diagonal first (``inv``:
     the inverse diagonal).  Rows are visited in the interleaved order 0, h, 1, h+1, ..., h-1,
@@ -193,7 +195,7 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     it = 0
     while it < maxiter:
         it += 1
-        ell_product_fast(cols, vals, p, q)
+        _spmv_ell(cols, vals, p, q)
         alpha = rz / _dot(p, q)
         for k in range(n):
             x[k] += alpha * p[k]

@@ -461,8 +461,8 @@ def viscous_groups_eq6_kept(x, y, kind, start, nbr, re, Lx, scale, plane, normal
 @kernel()
 def csr_to_ell(indptr, indices, data):
     """ELL (padded rows) copy of a diagonal-first CSR matrix: ``(cols, vals)``, both (n, W) with W
-    the longest row; padding points at the row itself with a zero value.  Fixed-width rows let
-    the compiler vectorise the row sums (about 2x faster than CSR here)."""
+    the longest row; padding points at the row itself with a zero value.  Fixed-width rows need
+    no row pointers and let the compiler unroll the row sums."""
     return _pack_ell(indices, data, indptr[:-1], indptr[1:] - indptr[:-1])
 
 
@@ -697,25 +697,16 @@ def _spmv(indptr, indices, data, xv, out):
         out[r] = s
 
 
-def _make_ell_product(fastmath):
-    """out = A xv on ELL rows.  ``fastmath`` False: each row summed in stored order (the CSR
-    order, then the padding's zeros), the CSR product to the last bit and some 30 % faster
-    (``_spmv_ell``: Jacobi-CG); True: sums reassociated (``ell_product_fast``: the AMG path)."""
-
-    def product(cols, vals, xv, out):
-        n, width = cols.shape
-        for r in range(n):
-            s = 0.0
-            for k in range(width):
-                s += vals[r, k] * xv[np.uint64(cols[r, k])]
-            out[r] = s
-
-    return cached_kernel(product, "ell_product_fast" if fastmath else "ell_product_exact",
-                         fastmath=fastmath)
-
-
-_spmv_ell = _make_ell_product(False)
-ell_product_fast = _make_ell_product(True)
+@kernel()
+def _spmv_ell(cols, vals, xv, out):
+    """out = A xv on ELL rows, each row summed in its stored order (the CSR order, then the
+    padding's zeros): the CSR product to the last bit, some 30 % faster (no row pointers)."""
+    n, width = cols.shape
+    for r in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[r, k] * xv[np.uint64(cols[r, k])]
+        out[r] = s
 
 
 @kernel()
