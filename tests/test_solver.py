@@ -258,3 +258,26 @@ def test_throughput_and_phase_times_leave_out_the_first_step(monkeypatch):
     later = st["wall_time_s"] - st["first_step_s"]
     assert st["particle_steps_per_s"] == pytest.approx(sim.x.size * 39 / later, rel=1e-9)
     assert sum(sim.timers.values()) <= later
+
+
+def test_the_time_loop_runs_with_the_set_up_frozen_out_of_the_garbage_collector():
+    """After the first step the objects made so far sit in the collector's permanent
+    generation (a collection in the loop scans only the loop's own objects); run() undoes it,
+    and leaves alone a freeze made by someone else."""
+    import gc
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=1e-3, t_end=0.02, output_interval=0.01)
+    seen = []
+    assert gc.get_freeze_count() == 0
+    Simulation(prm, Scheme()).run(checkpoint=lambda sim, rec, k, n: seen.append(
+        gc.get_freeze_count()))
+    assert len(seen) == 2 and min(seen) > 10000
+    assert gc.get_freeze_count() == 0
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        Simulation(prm, Scheme()).run(checkpoint=lambda sim, rec, k, n: seen.append(
+            gc.get_freeze_count()))
+        assert gc.get_freeze_count() > 0.9 * frozen  # not unfrozen (a few objects freed)
+    finally:
+        gc.unfreeze()

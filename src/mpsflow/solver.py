@@ -15,6 +15,7 @@ from the Courant, body-force and dt_max limits.
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import sys
 import time as _time
@@ -29,6 +30,26 @@ from .kernels import DUMMY, FLUID, LatticeConstants
 from .linsolve import AMGSolver
 from .neighbours import neighbour_list
 from .scheme import RunParams, Scheme
+
+
+@contextlib.contextmanager
+def long_lived_frozen():
+    """Yield ``freeze``, which moves every object the cyclic garbage collector tracks into its
+    permanent generation (``gc.freeze``), so a collection in the time loop scans only what the
+    loop made, not the ~160 000 objects of the imports, the numba dispatchers and the set-up.
+    Undone on exit; nothing is done if something else froze objects already."""
+    froze = []
+
+    def freeze():
+        if not froze and gc.get_freeze_count() == 0:
+            gc.freeze()
+            froze.append(True)
+
+    try:
+        yield freeze
+    finally:
+        if froze:
+            gc.unfreeze()
 
 
 class SimulationError(RuntimeError):
@@ -422,8 +443,11 @@ class Simulation:
         n_out = int(round(t_end / interval))
         self._checkpoint = checkpoint
         # the step's kernels compile or load in the initial record and the first step: one
-        # process at a time (compile_lock.py); released after the first step, or on an error
-        with contextlib.ExitStack() as first_step:
+        # process at a time (compile_lock.py); released after the first step, or on an error.
+        # Then the objects made so far are frozen out of the cyclic garbage collector's scans
+        # (long_lived_frozen) for the time loop.
+        with long_lived_frozen() as freeze, contextlib.ExitStack() as first_step:
+            first_step.callback(freeze)
             first_step.enter_context(compile_lock())
             rec = recorder
             if rec is None:
