@@ -1,10 +1,13 @@
 """Time per particle of each compiled component of one MPS step (issue 4), on a frozen state.
 
 Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup`` steps, then
-times each component of the next step on copies of that state, best of ``--repeats`` blocks:
+times each component of the next step on copies of that state, best of ``--repeats`` blocks
+(CPU time of this one-thread process, so other load on the host does not stretch it):
 the viscous stage (operator build + explicit sub-steps, each also alone), the provisional pair
 pass, PND, PPE assembly, the AMG-preconditioned CG solve and one of its V-cycles, the correction
-and its gradient, and the whole step.
+and its gradient, and the whole step.  Each figure is also given in pair passes
+(``pair_pass.py``: the reference kernel, timed in this process between the components), and the
+figures go to ``benchmarks/results.csv`` with the host and commit.
 
     python benchmarks/bench_components.py
     python benchmarks/bench_components.py --set gradient=corrected --warmup 300
@@ -13,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
 
 def main():
@@ -25,11 +30,19 @@ def main():
                     help="scheme option (as for mpsflow simulate)")
     a = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     import numpy as np
 
+    from pair_pass import PairPass, record
+
     from mpsflow import jit, linsolve, operators, pressure, stepper
+    from mpsflow.io import git_commit, host_description
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
+
+    host = host_description()
+    print(f"host: {host}")
+    ref = PairPass()
 
     prm = RunParams(case="poiseuille", angle=5.0, spacing=0.0002, periodic_length=0.012,
                     t_end=1.0, output_interval=0.01)
@@ -56,14 +69,17 @@ def main():
             for _ in range(a.calls):
                 if restore:
                     reset()
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 fn()
-                total += time.perf_counter() - t0
+                total += time.process_time() - t0
             best = min(best, total / a.calls)
-        print(f"{name:34s} {best / n * 1e9:8.1f} ns per particle", flush=True)
+            ref.time(calls=20, repeats=1)  # the reference, between the blocks
+        figures[name] = best / n * 1e9
+        print(f"{name:34s} {figures[name]:8.1f} ns per particle", flush=True)
 
     common = s._common_args(dt, nsub)
-    out = {}
+    out, figures = {}, {}
+    ref.time()
 
     def predict():
         out["p"] = stepper.predict(s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, *common)
@@ -125,7 +141,24 @@ def main():
     timed("  gradient", lambda: operators.gradient(
         ps, pe, pj, dx, dy, f, s.p, s.kind, s.d_over_n0, s.grad_mode, b["gx"], b["gy"]))
     timed("whole step", lambda: s.step(dt, nsub), restore=True)
+    ref.time()
+    print(f"\nreference pair pass ({ref.pairs_per_particle:.1f} pairs per particle): "
+          f"{ref.best:.2f} ns per particle (best of the blocks between the components)")
+    for name, ns in figures.items():
+        print(f"{name:34s} {ns / ref.best:8.2f} pair passes")
+    f = {k.strip().split(" (")[0]: v for k, v in figures.items()}
+    vc = next((v for k, v in f.items() if k.startswith("one V-cycle")), None)
+    if vc is not None:
+        print(f"one V-cycle / viscous stage: {vc / f['viscous stage']:.2f}")
+    print(f"PPE solve / whole step: {f['PPE solve'] / f['whole step']:.2f}; whole step: "
+          f"{f['whole step'] / ref.best:.1f} pair passes per particle-step")
+    case = "poiseuille 5 deg 0.2 mm" + "".join(f" {kv}" for kv in a.set)
+    path = record([dict(case=case, figure=k.strip(), ns_per_particle=v, pair_pass_ns=ref.best)
+                   for k, v in figures.items()], "bench_components",
+                  git_commit(Path(jit.__file__).parent), host)
+    print(f"recorded in {path}")
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # pair_pass
     main()

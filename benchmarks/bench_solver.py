@@ -11,6 +11,10 @@ Results go to benchmarks/out/solver.json and .csv.
     python benchmarks/bench_solver.py --paper-case --angle 2 --angle 15   # at other inclinations
     python benchmarks/bench_solver.py --paper-case --against ../old/src   # beside another checkout
 
+Each run also times the reference pair pass on its lattice in the same process
+(``pair_pass.py``), between the timed blocks: "CPU ns" is the cost per particle-step in CPU
+time of the process, "passes" the same in pair passes.  The best row of each run (per checkout) goes to ``benchmarks/results.csv``.
+
 Each run imports mpsflow from this checkout's src/.  ``--against SRC`` runs every size twice at
 the same time, this checkout and the one at SRC (its own numba cache, next to its sources), one
 per core, so both see the same host: on a shared host whose speed drifts by tens of per cent
@@ -48,6 +52,7 @@ def _result(proc, src):
 
 def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3, angle=5.0):
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     import resource
     import time
 
@@ -66,13 +71,19 @@ def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3, angle
     for _ in range(warmup):
         sim.step(dt, nsub)
     it0 = len(sim.ppe_iters)
-    walls = []
+    from pair_pass import PairPass
+
+    ref = PairPass(case=case, angle=angle, spacing=spacing, periodic_length=columns * spacing)
+    ref.time()
+    walls, cpus = [], []
     for _ in range(repeats):  # best of a few repeats, as timeit does: other load only slows
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             sim.step(dt, nsub)
         walls.append(time.perf_counter() - t0)
-    wall = min(walls)
+        cpus.append(time.process_time() - c0)
+        ref.time(calls=50, repeats=2)  # the reference between the blocks
+    wall, cpu = min(walls), min(cpus)
     n = sim.x.size
     its = np.asarray(sim.ppe_iters[it0:])
     # phase shares: the same steps, one phase per call (a little slower than the fused step)
@@ -89,6 +100,8 @@ def one(case, spacing, columns, steps, warmup, threads, scheme, repeats=3, angle
         repeats=repeats, wall_s_repeats=walls,
         threads=threads, dt=dt, viscous_substeps=sim.substeps_max, wall_s=wall,
         particle_steps_per_s=n * steps / wall, ns_per_particle_step=wall / (n * steps) * 1e9,
+        cpu_ns_per_particle_step=cpu / (n * steps) * 1e9, pair_pass_ns=ref.best,
+        pair_passes_per_particle_step=cpu / (n * steps) * 1e9 / ref.best,
         ns_per_particle_step_median=float(np.median(walls)) / (n * steps) * 1e9,
         ppe_iterations_mean=float(its.mean()), ppe_iterations_max=int(its.max()),
         amg_setups=sim._amg.setups,
@@ -150,7 +163,9 @@ def main():
                         "--warmup", "1"] + sets, src), src)
     rows, others = [], []
     hdr = (f"{'case':13s} {'angle':>5s} {'particles':>9s} {'steps':>5s} {'Mps/s':>7s} "
-           f"{'ns/p-s':>7s} {'median':>7s} {'PPE it':>6s} {'RSS MB':>7s}  phase shares")
+           f"{'ns/p-s':>7s} {'median':>7s} {'CPU ns':>7s} {'passes':>6s} {'PPE it':>6s} "
+           f"{'RSS MB':>7s}  "
+           f"phase shares")
     sys.path.insert(0, str(SRC))  # this checkout's package, as in the children
     from mpsflow.io import host_description
 
@@ -178,7 +193,9 @@ def main():
                 where = "" if r["cpu"] is None else f"  [core {r['cpu']}]"
                 print(f"{case:13s} {angle:5g} {r['particles']:9d} {r['steps']:5d} "
                       f"{r['particle_steps_per_s'] / 1e6:7.3f} {r['ns_per_particle_step']:7.0f} "
-                      f"{r['ns_per_particle_step_median']:7.0f} {r['ppe_iterations_mean']:6.1f} "
+                      f"{r['ns_per_particle_step_median']:7.0f} "
+                      f"{r['cpu_ns_per_particle_step']:7.0f} "
+                      f"{r['pair_passes_per_particle_step']:6.1f} {r['ppe_iterations_mean']:6.1f} "
                       f"{r['peak_rss_mb']:7.0f}  {shares}{label}{where}", flush=True)
             if a.against:
                 ratios.append(got[0]["ns_per_particle_step"] / got[1]["ns_per_particle_step"])
@@ -187,6 +204,29 @@ def main():
                   + " ".join(f"{q:.3f}" for q in ratios)
                   + f" (geometric mean {math.prod(ratios) ** (1 / len(ratios)):.3f})",
                   flush=True)
+    from pair_pass import record
+
+    from mpsflow.io import git_commit
+
+    for src in sources:  # the best of each run's repeats (and of its two cores with --against)
+        best = {}
+        for r in (rows if src == SRC else others):
+            k = (r["case"], r["angle"], r["particles"])
+            if (k not in best or r["pair_passes_per_particle_step"]
+                    < best[k]["pair_passes_per_particle_step"]):
+                best[k] = r
+        recs = []
+        for (case, angle, n), r in sorted(best.items()):
+            label = f"{case} {angle:g} deg {n} particles" + "".join(f" {kv}" for kv in a.set)
+            recs.append(dict(case=label, figure="whole step", pair_pass_ns=r["pair_pass_ns"],
+                             ns_per_particle=r["cpu_ns_per_particle_step"]))
+            recs.append(dict(case=label, figure="PPE solve (phase share x whole step)",
+                             pair_pass_ns=r["pair_pass_ns"],
+                             ns_per_particle=r["cpu_ns_per_particle_step"]
+                             * r["phase_share"].get("ppe_solve", 0.0)))
+        path = record(recs, "bench_solver" + (f" {a.tag}" if a.tag else ""), git_commit(src),
+                      host)
+    print(f"recorded in {path}")
     OUT.mkdir(exist_ok=True)
     name = "solver" + (f"_{a.tag}" if a.tag else "")
     (OUT / f"{name}.json").write_text(json.dumps(rows, indent=1))
