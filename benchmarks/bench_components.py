@@ -33,7 +33,7 @@ def main():
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import numpy as np
 
-    from pair_pass import PairPass, record
+    from pair_pass import PairPass, codegen_label, record
 
     from mpsflow import jit, linsolve, operators, pressure, stepper
     from mpsflow.io import git_commit, host_description
@@ -152,7 +152,7 @@ def main():
         print(f"one V-cycle / viscous stage: {vc / f['viscous stage']:.2f}")
     print(f"PPE solve / whole step: {f['PPE solve'] / f['whole step']:.2f}; whole step: "
           f"{f['whole step'] / ref.best:.1f} pair passes per particle-step")
-    case = "poiseuille 5 deg 0.2 mm" + "".join(f" {kv}" for kv in a.set)
+    case = "poiseuille 5 deg 0.2 mm" + "".join(f" {kv}" for kv in a.set) + codegen_label()
     path = record([dict(case=case, figure=k.strip(), ns_per_particle=v, pair_pass_ns=ref.best)
                    for k, v in figures.items()], "bench_components",
                   git_commit(Path(jit.__file__).parent), host)

@@ -204,7 +204,7 @@ def main():
                   + " ".join(f"{q:.3f}" for q in ratios)
                   + f" (geometric mean {math.prod(ratios) ** (1 / len(ratios)):.3f})",
                   flush=True)
-    from pair_pass import record
+    from pair_pass import codegen_label, record
 
     from mpsflow.io import git_commit
 
@@ -217,7 +217,8 @@ def main():
                 best[k] = r
         recs = []
         for (case, angle, n), r in sorted(best.items()):
-            label = f"{case} {angle:g} deg {n} particles" + "".join(f" {kv}" for kv in a.set)
+            label = (f"{case} {angle:g} deg {n} particles" + "".join(f" {kv}" for kv in a.set)
+                     + codegen_label())
             recs.append(dict(case=label, figure="whole step", pair_pass_ns=r["pair_pass_ns"],
                              ns_per_particle=r["cpu_ns_per_particle_step"]))
             recs.append(dict(case=label, figure="PPE solve (phase share x whole step)",

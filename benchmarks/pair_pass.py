@@ -100,6 +100,15 @@ class PairPass:
         return self.best
 
 
+def codegen_label():
+    """`` NUMBA_CPU_NAME=...`` (and features) when the kernels are compiled for another
+    processor than the host, for the case label of a row; else empty."""
+    import os
+
+    return "".join(f" {k}={os.environ[k]}" for k in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")
+                   if os.environ.get(k) is not None)
+
+
 def record(rows, benchmark, commit, host):
     """Put ``rows`` (dicts with case, figure, ns_per_particle, pair_pass_ns) into
     ``results.csv`` for this host and commit (``mpsflow.io.git_commit``, shortened), replacing
