@@ -11,6 +11,7 @@ figures go to ``benchmarks/results.csv`` with the host and commit.
 
     python benchmarks/bench_components.py
     python benchmarks/bench_components.py --set gradient=corrected --warmup 300
+    python benchmarks/bench_components.py --angle 15
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ from pathlib import Path
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--angle", type=float, default=5.0, help="inclination in degrees")
     ap.add_argument("--warmup", type=int, default=1000)
     ap.add_argument("--calls", type=int, default=100, help="calls per timed block")
     ap.add_argument("--repeats", type=int, default=5)
@@ -44,7 +46,7 @@ def main():
     print(f"host: {host}")
     ref = PairPass()
 
-    prm = RunParams(case="poiseuille", angle=5.0, spacing=0.0002, periodic_length=0.012,
+    prm = RunParams(case="poiseuille", angle=a.angle, spacing=0.0002, periodic_length=0.012,
                     t_end=1.0, output_interval=0.01)
     s = Simulation(prm, Scheme.from_dict(dict(kv.split("=", 1) for kv in a.set)))
     dt, _, nsub = s.choose_dt(0.01)
@@ -84,7 +86,7 @@ def main():
     def predict():
         out["p"] = stepper.predict(s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, *common)
 
-    print(f"paper case, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
+    print(f"paper case at {a.angle:g} deg, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
     timed("predict (viscous .. PPE assembly)", predict, restore=True)
     timed("  viscous stage", lambda: stepper.viscous_stage(
         s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
@@ -152,7 +154,7 @@ def main():
         print(f"one V-cycle / viscous stage: {vc / f['viscous stage']:.2f}")
     print(f"PPE solve / whole step: {f['PPE solve'] / f['whole step']:.2f}; whole step: "
           f"{f['whole step'] / ref.best:.1f} pair passes per particle-step")
-    case = "poiseuille 5 deg 0.2 mm" + "".join(f" {kv}" for kv in a.set) + codegen_label()
+    case = f"poiseuille {a.angle:g} deg 0.2 mm" + "".join(f" {kv}" for kv in a.set) + codegen_label()
     path = record([dict(case=case, figure=k.strip(), ns_per_particle=v, pair_pass_ns=ref.best)
                    for k, v in figures.items()], "bench_components",
                   git_commit(Path(jit.__file__).parent), host)

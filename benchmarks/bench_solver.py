@@ -198,9 +198,10 @@ def main():
                       f"{r['pair_passes_per_particle_step']:6.1f} {r['ppe_iterations_mean']:6.1f} "
                       f"{r['peak_rss_mb']:7.0f}  {shares}{label}{where}", flush=True)
             if a.against:
-                ratios.append(got[0]["ns_per_particle_step"] / got[1]["ns_per_particle_step"])
+                ratios.append(got[0]["cpu_ns_per_particle_step"]
+                              / got[1]["cpu_ns_per_particle_step"])
         if ratios:
-            print(f"{'':19s} cost per particle-step, this checkout / --against: "
+            print(f"{'':19s} CPU cost per particle-step, this checkout / --against: "
                   + " ".join(f"{q:.3f}" for q in ratios)
                   + f" (geometric mean {math.prod(ratios) ** (1 / len(ratios)):.3f})",
                   flush=True)
