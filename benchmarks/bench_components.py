@@ -86,7 +86,8 @@ def main():
     def predict():
         out["p"] = stepper.predict(s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, *common)
 
-    print(f"paper case at {a.angle:g} deg, {n} particles, {nsub} viscous sub-steps, after {a.warmup} steps")
+    print(f"paper case at {a.angle:g} deg, {n} particles, {nsub} viscous sub-steps, "
+          f"after {a.warmup} steps")
     timed("predict (viscous .. PPE assembly)", predict, restore=True)
     timed("  viscous stage", lambda: stepper.viscous_stage(
         s.x, s.y, s.u, s.v, s.kind, s.plane, s.normal, s.start, s.nbr, s.re, s.Lx, s.lap_coef,
