@@ -155,7 +155,8 @@ def main():
         print(f"one V-cycle / viscous stage: {vc / f['viscous stage']:.2f}")
     print(f"PPE solve / whole step: {f['PPE solve'] / f['whole step']:.2f}; whole step: "
           f"{f['whole step'] / ref.best:.1f} pair passes per particle-step")
-    case = f"poiseuille {a.angle:g} deg 0.2 mm" + "".join(f" {kv}" for kv in a.set) + codegen_label()
+    case = (f"poiseuille {a.angle:g} deg 0.2 mm" + "".join(f" {kv}" for kv in a.set)
+            + codegen_label())
     path = record([dict(case=case, figure=k.strip(), ns_per_particle=v, pair_pass_ns=ref.best)
                    for k, v in figures.items()], "bench_components",
                   git_commit(Path(jit.__file__).parent), host)

@@ -80,3 +80,24 @@ def test_ablation_run_selects_variants():
     assert {r[0] for r in study.ablation_runs(cfg)} == {"paper_default", "consistent"}
     bad = resolved({"ablation": {"run": ["nope"]}})
     assert any("config key 'ablation.run': 'nope'" in p for p in study.config_problems(bad))
+
+
+def test_run_cost_orders_the_runs_by_particle_steps_and_inclination():
+    """The order the pipeline starts its simulations in: more particle-steps cost more (a
+    0.2 mm run 6.25x a 0.5 mm one of the same case and time), and at one spacing and time the
+    steeper channel or film costs more, the film's cost growing faster (its PPE iterations do)."""
+    cost = study.run_cost
+    assert (cost("poiseuille", 5, 0.0002, 5.0)
+            == pytest.approx(6.25 * cost("poiseuille", 5, 0.0005, 5.0)))
+    for case in ("poiseuille", "falling_film"):
+        costs = [cost(case, a, 0.0002, 1.5) for a in (2, 5, 7.5, 10, 15)]
+        assert costs == sorted(costs) and len(set(costs)) == 5
+    channel = cost("poiseuille", 15, 0.0002, 1.5) / cost("poiseuille", 2, 0.0002, 1.5)
+    film = cost("falling_film", 15, 0.0002, 1.5) / cost("falling_film", 2, 0.0002, 1.5)
+    assert 1.2 < channel < film < 2.0
+    # the paper's sweep: the five 0.2 mm channels (t_end 5 s) first, then the 0.2 mm films
+    cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
+    order = sorted(study.main_runs(cfg), key=lambda r: -cost(*r, cfg["timing"][r[0]]["t_end"]))
+    assert [r[2] for r in order[:10]] == [0.0002] * 10
+    assert [r[0] for r in order[:5]] == ["poiseuille"] * 5
+    assert [r[1] for r in order[:5]] == [15, 10, 7.5, 5, 2]

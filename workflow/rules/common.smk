@@ -95,10 +95,11 @@ def variant_scheme(block="ablation", extra=None):
 
 
 def simulate_priority(wildcards):
-    """Expensive runs first (cost ~ particles x steps ~ t_end / spacing^2), so that on a few
-    cores the sweep does not end with one long run alone."""
+    """Expensive runs first (``study.run_cost``: particle-steps and the inclination), so that
+    on a few cores the sweep does not end with one long run alone."""
     t_end = config["timing"][wildcards.case]["t_end"]
-    return int(round(10.0 * t_end * (1e-3 / float(wildcards.spacing)) ** 2))
+    return int(round(10.0 * study.run_cost(wildcards.case, wildcards.angle, wildcards.spacing,
+                                           t_end)))
 
 
 def analysis_params(timing_block=None, labels=None):
