@@ -271,3 +271,26 @@ def test_progress_estimate_leaves_out_the_first_step(monkeypatch, capsys):
     assert len(lines) == 4 and len(left) == 4 and len(rate) == 4, lines
     assert max(left) < 1.0, lines
     assert min(rate) > 9 / 1.0, lines  # the 9 steps after the first took far less than 1 s
+
+
+def test_the_time_loop_runs_with_the_set_up_frozen_out_of_the_garbage_collector():
+    """After the first step the objects made so far sit in the collector's permanent
+    generation (a collection in the loop scans only the loop's own objects); run() undoes it,
+    and leaves alone a freeze made by someone else."""
+    import gc
+
+    prm = RunParams(case="poiseuille", angle=5.0, spacing=1e-3, t_end=0.02, output_interval=0.01)
+    seen = []
+    assert gc.get_freeze_count() == 0
+    Simulation(prm, Scheme()).run(checkpoint=lambda sim, rec, k, n: seen.append(
+        gc.get_freeze_count()))
+    assert len(seen) == 2 and min(seen) > 10000
+    assert gc.get_freeze_count() == 0
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        Simulation(prm, Scheme()).run(checkpoint=lambda sim, rec, k, n: seen.append(
+            gc.get_freeze_count()))
+        assert gc.get_freeze_count() > 0.9 * frozen  # not unfrozen (a few objects freed)
+    finally:
+        gc.unfreeze()

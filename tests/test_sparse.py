@@ -50,19 +50,16 @@ def test_pack_ell_takes_each_row_from_its_first_entry():
 
 
 def test_ell_products_are_the_csr_product():
-    """``ell_product_exact`` sums each row in stored order: the CSR product to the last bit;
-    ``ell_product_fast`` may reassociate (to rounding)."""
+    """``ell_product_exact`` sums each row in stored order: the CSR product to the last bit."""
     A = _random_spd(80, 0.1, seed=2)
     ip, ind, dat = _diag_first_csr(A)
     cols, vals = sparse.csr_to_ell(ip, ind, dat)
     x = np.random.default_rng(3).standard_normal(80)
-    ref, exact, fast = np.empty(80), np.empty(80), np.empty(80)
+    ref, exact = np.empty(80), np.empty(80)
     sparse.csr_product(ip, ind, dat, x, ref)
     sparse.ell_product_exact(cols, vals, x, exact)
-    sparse.ell_product_fast(cols, vals, x, fast)
     assert np.array_equal(exact, ref)
     np.testing.assert_allclose(ref, A @ x, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
-    np.testing.assert_allclose(fast, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
 
 
 @pytest.mark.parametrize("seed", [0, 1])

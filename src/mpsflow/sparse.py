@@ -88,25 +88,16 @@ def csr_product(indptr, indices, data, xv, out):
         out[r] = s
 
 
-def _make_ell_product(fastmath):
-    """out = A xv on ELL rows.  ``fastmath`` False: each row summed in stored order (the CSR
-    order, then the padding's zeros), the CSR product to the last bit and some 30 % faster
-    (``ell_product_exact``: Jacobi-CG); True: sums reassociated (``ell_product_fast``: the AMG
-    path)."""
-
-    def product(cols, vals, xv, out):
-        n, width = cols.shape
-        for r in range(n):
-            s = 0.0
-            for k in range(width):
-                s += vals[r, k] * xv[np.uint64(cols[r, k])]
-            out[r] = s
-
-    return cached_kernel(product, "ell_product_fast" if fastmath else "ell_product_exact",
-                         fastmath=fastmath)
-
-ell_product_exact = _make_ell_product(False)
-ell_product_fast = _make_ell_product(True)
+@kernel()
+def ell_product_exact(cols, vals, xv, out):
+    """out = A xv on ELL rows, each row summed in its stored order (the CSR order, then the
+    padding's zeros): the CSR product to the last bit, some 30 % faster (no row pointers)."""
+    n, width = cols.shape
+    for r in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[r, k] * xv[np.uint64(cols[r, k])]
+        out[r] = s
 
 
 @kernel()
