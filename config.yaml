@@ -111,3 +111,19 @@ particles:
   times: [0.1, 0.5, 1.0, 2.0]    # snapshots drawn side by side
   rows: [1, 6]                   # fluid layers j (y = j l0) of the row-force history: next to the wall, centre
   force_window_start: 1.0        # the table averages the row force over t >= this (s)
+
+# The flows beyond the paper (docs/cases.md): `snakemake -j2 validation` -> results/validation.nc,
+# results/tables/validation_{case}.csv, results/figures/validation_{case}.png.  Not part of the
+# default target.  Each case's block: its own parameters and its t_end / output_interval.
+validation:
+  cases: [couette, resting_layer]
+  presets: [paper, consistent]
+  spacings: [0.0002, 0.0005, 0.0008, 0.001]
+  couette:
+    U: 0.01                  # m/s, the top plate (gap: physics.L)
+    t_end: 0.5               # s; the slowest mode is below 1e-14 of U by then (steady)
+    output_interval: 0.001   # s; the transient comparison is at 0.002, 0.005, 0.01, 0.02 s
+  resting_layer:
+    H: 0.012                 # m, the layer's depth
+    t_end: 0.5
+    output_interval: 0.01

@@ -78,4 +78,4 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="t must"):
         poiseuille(0.0, -1.0, F, NU, L)
     with pytest.raises(ValueError, match="case"):
-        steady_max("couette", F, NU, L)
+        steady_max("no_such_flow", F, NU, L)

@@ -71,7 +71,7 @@ CASES = [
     ("gradient-unknown", ["--set", "gradient=foo"], ["gradient", "foo", "pmin", "corrected"]),
     ("ppe_solver-unknown", ["--set", "ppe_solver=lu"], ["ppe_solver", "lu", "amg", "jacobi"]),
     ("viscosity-unknown", ["--set", "viscosity=semi"], ["viscosity", "semi", "implicit"]),
-    ("case-unknown", ["--case", "couette"], ["--case", "couette", "poiseuille", "falling_film"]),
+    ("case-unknown", ["--case", "dambreak_x"], ["--case", "dambreak_x", "poiseuille", "couette"]),
     ("periodic-box-too-short", ["--set", "periodic_length=0.003"],
      ["periodic_length", "0.003", "3 neighbour-search cells"]),
     ("re_factor-too-large-for-box", ["--set", "re_factor=4.9"],
@@ -394,3 +394,50 @@ def test_plot_and_export_refuse_bad_input(snapshot_runs, tmp_path, capsys, monke
         for part in expect:
             assert part in lines[0], (argv, part, lines[0])
         assert _snapshot(tmp_path) == before, (argv, "something was written")
+
+
+# the flows beyond the paper: their own parameters through --set, checked by the case
+CASE_OWN = [
+    (["--case", "couette", "--set", "U=-0.01"], ["couette.U", "-0.01", "> 0"]),
+    (["--case", "couette", "--set", "U=fast"], ["couette.U", "fast", "number"]),
+    (["--case", "couette", "--angle", "5"], ["--angle", "couette", "no inclination"]),
+    (["--case", "couette", "--set", "H=0.01"], ["'H'", "allowed"]),
+    (["--case", "resting_layer", "--spacing", "0.0007"],
+     ["spacing", "0.0007", "resting_layer.H=0.012", "integer ratio"]),
+    (["--case", "resting_layer", "--set", "H=-1"], ["resting_layer.H", "-1", "> 0"]),
+]
+
+
+@pytest.mark.parametrize("argv,expect", CASE_OWN, ids=[" ".join(a[1:]) for a, _ in CASE_OWN])
+def test_case_parameters_are_checked_by_the_case_before_compute(argv, expect, tmp_path, capsys):
+    out = tmp_path / "results" / "run.nc"
+    rc, _, err = _run_inprocess(["simulate", "--quiet", *argv, "--out", str(out)], capsys)
+    assert rc == 2, err
+    message = err.strip().splitlines()[-1]
+    for part in expect:
+        assert part in message, f"{part!r} not in {message!r}"
+    assert _snapshot(tmp_path) == []
+
+
+def test_simulate_help_lists_every_case_with_its_reference_setting(capsys):
+    from mpsflow import cases
+
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name, case in cases.CASES.items():
+        assert f"{name} ({case.title}" in text
+    assert "--set U=..." in text and "--set H=..." in text
+
+
+def test_a_case_runs_at_its_reference_setting(tmp_path, capsys):
+    """`mpsflow simulate --case couette --t-end T --out F.nc`: no angle or spacing needed."""
+    import xarray as xr
+
+    out = tmp_path / "c.nc"
+    rc, _, err = _run_inprocess(["simulate", "--case", "couette", "--t-end", "0.002", "--quiet",
+                                 "--out", str(out)], capsys)
+    assert rc == 0, err
+    ds = xr.load_dataset(out)
+    assert ds.attrs["U"] == 0.01 and ds.attrs["spacing"] == 0.001 and "angle" not in ds.attrs
+    assert ds.sizes["time"] == 3 and float(ds["vx"].values[-1, -1]) > 0

@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from . import io as _io
-from .analytic import SOLUTIONS
+from .cases import CASES
 from .metrics import ERROR_MEASURES, fit_delta_nu
 
 #: every comparison an analysis can hold, in the order it holds them
@@ -179,8 +179,8 @@ def _run_profiles(run: xr.Dataset, y_position: str):
 
 def _compare(case, F, nu, times, vx, ypos, L_eff, idx, eta, bounds):
     """One comparison over the output indices ``idx`` (one index: a snapshot; several: the
-    time-mean profile against the time-mean series solution)."""
-    sol = SOLUTIONS[case]
+    time-mean profile against the time-mean series solution); ``case``: a ``cases.Case``."""
+    sol = case.solution
     tt = times[idx]
     v = np.nanmean(vx[idx], axis=0) if idx.size > 1 else vx[idx[0]]
     yk = np.mean(ypos[idx], axis=0)
@@ -197,12 +197,12 @@ def _compare(case, F, nu, times, vx, ypos, L_eff, idx, eta, bounds):
     out["t_eval"] = float(tt[-1])
     t_fit = tt[0] if tt.size == 1 else tcol
     y_fit = yk if tt.size == 1 else np.broadcast_to(yk, (tt.size, yk.size))
-    fit = fit_delta_nu(y_fit, v, t_fit, F, nu, Lk, case=case, bounds=bounds)
+    fit = fit_delta_nu(y_fit, v, t_fit, F, nu, Lk, bounds=bounds, solution=sol)
     out.update(delta_nu=fit.delta_nu, delta_nu_rel=fit.delta_nu_rel, nu_fit=fit.nu_fit,
                fit_rms=fit.rms)
     profiles = dict(
         at_bound=1 if fit.at_bound else 0,
-        vx_sim=eta_profile(eta, yk, v, Lk, top_wall=case == "poiseuille"),
+        vx_sim=eta_profile(eta, yk, v, Lk, top_wall=case.top_wall),
         vx_exact=np.mean(sol(eta[None, :] * Lk, tcol, F, nu, Lk), axis=0),
         layer_vx_sim=v, layer_vx_exact=ve, layer_y=yk)
     return out, profiles
@@ -253,8 +253,10 @@ def analyse_run(
         if key not in a:
             raise ValueError(f"run file lacks the attribute {key!r}")
     case = str(a["case"])
-    if case not in SOLUTIONS:
-        raise ValueError(f"unknown case {case!r}; expected one of {sorted(SOLUTIONS)}")
+    studied = sorted(n for n, c in CASES.items() if c.profile_study)
+    if case not in studied:
+        raise ValueError(f"unknown case {case!r}; expected one of {studied}")
+    flow = CASES[case]
     F, nu = float(a["F_x"]), float(a["nu"])
     lo, hi = (float(b) for b in delta_nu_bounds)
     times, vx, ypos, L_eff, y_nom = _run_profiles(run, y_position)
@@ -268,19 +270,16 @@ def analyse_run(
         ("layer_vx_exact", y_nom.size), ("layer_y", y_nom.size))}
     bound = np.zeros(len(comps), dtype="i1")
     for k, comp in enumerate(comps):
-        s, p = _compare(case, F, nu, times, vx, ypos, L_eff, windows[comp], eta, (lo, hi))
+        s, p = _compare(flow, F, nu, times, vx, ypos, L_eff, windows[comp], eta, (lo, hi))
         for name, val in s.items():
             scal[name][k] = val
         bound[k] = p.pop("at_bound")
         for name, val in p.items():
             prof[name][k] = val
 
-    # probe: Poiseuille centreline (layer nearest L/2), film surface (top layer)
-    sol = SOLUTIONS[case]
-    if case == "poiseuille":
-        j = int(np.argmin(np.abs(y_nom - float(a.get("L", np.nanmean(L_eff))) / 2.0)))
-    else:
-        j = int(np.argmax(y_nom))
+    # probe: the case's layer (channel centreline, film surface)
+    sol = flow.solution
+    j = flow.probe(y_nom, float(a.get("L", np.nanmean(L_eff))))
     py = ypos[:, j]
     pex = np.array([float(sol(py[i], times[i], F, nu, L_eff[i])) for i in range(times.size)])
 

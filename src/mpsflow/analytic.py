@@ -76,12 +76,11 @@ def falling_film(y, t, F, nu, L):
 
 
 def steady_max(case: str, F, nu, L):
-    """Maximum steady velocity: F L^2 / (8 nu) in the channel, F L^2 / (2 nu) at the film surface."""
-    if case == "poiseuille":
-        return F * L * L / (8.0 * nu)
-    if case == "falling_film":
-        return F * L * L / (2.0 * nu)
-    raise ValueError(f"case must be one of ['poiseuille', 'falling_film'], got {case!r}")
+    """Maximum steady velocity of ``case`` (``Case.steady_max``): F L^2 / (8 nu) in the
+    channel, F L^2 / (2 nu) at the film surface."""
+    from .cases import get
 
-
-SOLUTIONS = {"poiseuille": poiseuille, "falling_film": falling_film}
+    fn = get(case).steady_max
+    if fn is None:
+        raise ValueError(f"case {case!r} has no steady maximum")
+    return fn(F, nu, L)

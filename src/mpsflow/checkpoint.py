@@ -159,6 +159,8 @@ def state(sim, rec, k: int) -> tuple[dict, dict]:
         arrays[f"series.{name}"] = np.asarray(getattr(sim, name), dtype=dtype)
     for name, dtype in RECORDS.items():
         arrays[f"rec.{name}"] = np.asarray(getattr(rec, name), dtype=dtype)
+    for name, vals in rec.extra.items():  # the case's own time series (Case.record)
+        arrays[f"rec.extra.{name}"] = np.asarray(vals, dtype=np.float64)
     meta = {
         "format_version": FORMAT_VERSION,
         "mpsflow_version": __version__,
@@ -414,6 +416,8 @@ def restore(sim, ck: Checkpoint):
     for name in RECORDS:
         a = arrays[f"rec.{name}"]
         setattr(rec, name, list(a) if a.ndim == 2 else a.tolist())
+    for name in rec.extra:
+        rec.extra[name] = arrays[f"rec.extra.{name}"].tolist()
     if len(rec.times) != meta["output_index"] + 1:
         raise CheckpointError(f"{ck.path.name}: {len(rec.times)} outputs recorded, expected "
                               f"{meta['output_index'] + 1}")

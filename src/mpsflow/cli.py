@@ -22,8 +22,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .scheme import (CASES, PRESETS, ConfigError, RunParams, Scheme, check_compatible,
-                     scheme_preset, split_options)
+from . import cases
+from .scheme import (PRESETS, ConfigError, RunParams, Scheme, check_compatible, scheme_preset,
+                     split_options)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -76,19 +77,29 @@ def check_out(raw: str) -> Path:
 
 
 def build_options(args) -> tuple[RunParams, Scheme]:
-    """Resolve and validate the command-line options (raises ConfigError)."""
-    run = {"case": args.case, "angle": args.angle, "spacing": args.spacing}
-    if args.t_end is not None:
-        run["t_end"] = args.t_end
-    if args.output_interval is not None:
-        run["output_interval"] = args.output_interval
-    extra_run, scheme_opts = split_options(_parse_sets(args.set))
+    """Resolve and validate the command-line options (raises ConfigError).  What is not given
+    takes the case's reference setting (``Case.defaults``); ``--set NAME=V`` of a case
+    parameter (``Case.parameters``, e.g. U of couette) goes to its ``case_options``."""
+    case = cases.get(args.case)
+    if args.angle is not None and not case.inclined:
+        raise ConfigError(f"--angle={args.angle!r}: the {case.name} case has no inclination "
+                          f"(only {[n for n, c in cases.CASES.items() if c.inclined]} have one)")
+    sets = _parse_sets(args.set)
+    own = {k: sets.pop(k) for k in list(sets) if k in case.parameter_names()}
+    extra_run, scheme_opts = split_options(sets)
     for k in extra_run:
         if k in ("case", "angle", "spacing", "t_end", "output_interval"):
             raise ConfigError(f"--set {k}=...: give {k} with its own option (--{k.replace('_', '-')})")
+    run = {"case": case.name}
+    for key, given in (("angle", args.angle), ("spacing", args.spacing),
+                       ("t_end", args.t_end), ("output_interval", args.output_interval)):
+        if given is not None:
+            run[key] = given
+        elif key in case.defaults:
+            run[key] = case.defaults[key]
     run.update(extra_run)
-    if run.get("case") == "falling_film" and args.t_end is None and "t_end" not in extra_run:
-        run["t_end"] = 1.5
+    if own:
+        run["case_options"] = own
     params = RunParams.from_dict(run)
     scheme = scheme_preset(args.preset, **scheme_opts)
     check_compatible(params, scheme)
@@ -266,6 +277,9 @@ def _cmd_options(args):
     print("run options (RunParams):")
     for k, v in RunParams().to_dict().items():
         print(f"  {k} = {v!r}")
+    for case in cases.CASES.values():
+        for p in case.parameters:
+            print(f"  {p.name} = {p.default!r}  ({case.name}: {p.doc})")
     print("scheme options (Scheme):")
     for k, v in Scheme().to_dict().items():
         print(f"  {k} = {v!r}")
@@ -439,17 +453,30 @@ def _add_particle_commands(sub, error):
     ex.set_defaults(func=_cmd_export)
 
 
+def _case_help(case):
+    own = "".join(f", --set {p.name}=... ({p.doc}, default {p.default:g})"
+                  for p in case.parameters)
+    d = case.defaults
+    angle = f"angle {d['angle']:g} deg, " if "angle" in d else ""
+    return (f"{case.name} ({case.title}: {angle}spacing {d['spacing']:g} m, t_end "
+            f"{d['t_end']:g} s{own})")
+
+
 def make_parser():
     p = _Parser(prog="mpsflow", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run one case and write its netCDF profile file")
     s.error = p.error
-    s.add_argument("--case", required=True, choices=CASES)
-    s.add_argument("--angle", required=True, type=float, help="inclination in degrees")
-    s.add_argument("--spacing", required=True, type=float, help="particle spacing l0 in m")
+    s.add_argument("--case", required=True, choices=cases.names(), metavar="CASE",
+                   help="the flow: " + "; ".join(_case_help(c) for c in cases.CASES.values()))
+    s.add_argument("--angle", type=float, default=None,
+                   help="inclination in degrees (the inclined cases; default: the case's)")
+    s.add_argument("--spacing", type=float, default=None,
+                   help="particle spacing l0 in m (default: the case's)")
     s.add_argument("--t-end", type=float, default=None,
-                   help="simulated time in s (default 5 for poiseuille, 1.5 for falling_film)")
-    s.add_argument("--output-interval", type=float, default=None, help="profile interval in s")
+                   help="simulated time in s (default: the case's)")
+    s.add_argument("--output-interval", type=float, default=None,
+                   help="output interval in s (default: the case's)")
     s.add_argument("--preset", default="paper", choices=sorted(PRESETS),
                    help="named scheme: 'paper' (default, the paper's lineage) or 'consistent' "
                         "(does not damp, docs/damping.md); --set options apply on top")

@@ -33,7 +33,6 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .analytic import SOLUTIONS
 
 
 def _pair(v_sim, v_exact):
@@ -161,8 +160,8 @@ def fit_delta_nu(
     F, nu, L : float
         Body force along the flow (m/s2), nominal viscosity (m2/s), channel width / film
         thickness (m) used in the series solution.
-    case : 'poiseuille' or 'falling_film'
-        Selects the series solution (ignored if ``solution`` is given).
+    case : a name of ``mpsflow.cases`` with a series solution ('poiseuille', 'falling_film')
+        Selects the series solution (``Case.solution``; ignored if ``solution`` is given).
     bounds : (lo, hi)
         Search interval for nu_fit as multiples of ``nu``.
     xatol : float
@@ -170,9 +169,13 @@ def fit_delta_nu(
     bound_tol : float
         An optimum within this distance of a bound in log(nu_fit) is flagged ``at_bound``.
     solution : callable, optional
-        ``solution(y, t, F, nu, L)``; defaults to ``mpsflow.analytic.SOLUTIONS[case]``.
+        ``solution(y, t, F, nu, L)``; defaults to ``mpsflow.cases.get(case).solution``.
     """
-    sol = solution if solution is not None else SOLUTIONS[case]
+    if solution is None:
+        from .cases import get
+
+        solution = get(case).solution
+    sol = solution
     lo, hi = bounds
     if not (0 < lo < 1 < hi):
         raise ValueError(f"bounds must satisfy 0 < lo < 1 < hi, got {bounds!r}")

@@ -27,7 +27,6 @@ from matplotlib.animation import PillowWriter  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 from matplotlib.colors import Normalize, TwoSlopeNorm  # noqa: E402
 
-from . import analytic  # noqa: E402
 from .io import atomic_write  # noqa: E402
 from .kernels import DUMMY, FLUID, WALL  # noqa: E402
 from .snapshots import row_mean_ax_pressure, snapshot_index  # noqa: E402
@@ -59,6 +58,13 @@ def _leff(ds, i):
     return float(ds.attrs["L"])
 
 
+def _case(ds):
+    """The run's ``cases.Case``."""
+    from .cases import get
+
+    return get(str(ds.attrs.get("case")))
+
+
 def pressure_deviation(ds, i):
     """P - P_hydrostatic (Pa).  P_hydrostatic = rho F_y (y - H): in the film H = L_eff (P = 0 at
     the surface); the closed channel's pressure level floats (docs/damping.md §2a), so there the
@@ -67,7 +73,7 @@ def pressure_deviation(ds, i):
     y = ds["particle_y"].values[i]
     dev = ds["particle_pressure"].values[i] - rho * fy * y
     fluid = ds["particle_kind"].values == FLUID
-    if ds.attrs.get("case") == "falling_film":
+    if _case(ds).surface_rule:
         return dev + rho * fy * _leff(ds, i)
     return dev - dev[fluid].mean()
 
@@ -78,7 +84,9 @@ def vx_ratio(ds, i):
     a = ds.attrs
     t = float(ds["snapshot_time"].values[i])
     y = ds["particle_y"].values[i]
-    fn = analytic.falling_film if a.get("case") == "falling_film" else analytic.poiseuille
+    fn = _case(ds).solution
+    if fn is None:  # no series solution of the layers' velocity
+        return np.full(ds["particle_u"].values[i].shape, np.nan)
     exact = fn(np.clip(y, 0.0, None), t, float(a["F_x"]), float(a["nu"]), _leff(ds, i))
     with np.errstate(invalid="ignore", divide="ignore"):
         return ds["particle_u"].values[i] / exact

@@ -21,7 +21,6 @@ import xarray as xr  # noqa: E402
 from .io import atomic_write  # noqa: E402
 from .metrics import fit_order  # noqa: E402
 
-CASE_TITLES = {"poiseuille": "Poiseuille flow", "falling_film": "falling film"}
 PROFILE_ANGLES = (2.0, 5.0)
 _STYLE = {"snapshot": "-", "mean": "--"}
 
@@ -37,7 +36,15 @@ def _save(fig, path) -> Path:
 
 
 def _title(case):
-    return CASE_TITLES.get(case, case)
+    from .cases import CASES
+
+    return CASES[case].title if case in CASES else case
+
+
+def _probe_name(case):
+    from .cases import CASES
+
+    return CASES[case].probe_name if case in CASES else "probe layer"
 
 
 def _mm(s):
@@ -149,7 +156,7 @@ def plot_history(summary: xr.Dataset, case: str, path) -> Path:
     ncol = min(n, 3)
     nrow = int(np.ceil(n / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
-    where = "centreline (layer nearest L/2)" if case == "poiseuille" else "surface (top layer)"
+    where = _probe_name(case)
     t = s["time"].values
     for i, ang in enumerate(angles):
         ax = axes[i // ncol, i % ncol]

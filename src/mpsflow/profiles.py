@@ -1,8 +1,9 @@
 """Particles -> velocity profile v_x(y, t): the x-average of each fluid particle layer.
 
 A fluid particle belongs to layer j = round(y / l0) (clipped to the case's layers), the layer
-that it started in on the lattice of ``cases.py``.  The recorder also keeps the layers' mean
-heights, so the film's surface height L_eff = (top-layer mean height) + l0/2 is measured.
+that it started in on the lattice of ``cases``.  The recorder also keeps the layers' mean
+heights, so a free surface's height L_eff = (top-layer mean height) + l0/2 is measured (the
+case's ``surface_rule``), and the time series of the case's own ``record`` hook.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import json
 import numpy as np
 import xarray as xr
 
+from .cases import get as get_case
 from .io import host_description, provenance
 from .kernels import FLUID
 
@@ -22,6 +24,8 @@ class ProfileRecorder:
         self.l0 = sim.l0
         self.times, self.vx, self.ymean, self.count = [], [], [], []
         self.umax, self.ppe, self.dt, self.nsurf = [], [], [], []
+        self.case = get_case(sim.params.case)
+        self.extra = {name: [] for name in self.case.series}
 
     def record(self, sim, ppe_mean: float, dt: float):
         fl = sim.kind == FLUID
@@ -38,18 +42,21 @@ class ProfileRecorder:
         self.ppe.append(ppe_mean)
         self.dt.append(dt)
         self.nsurf.append(int((sim.surface & fl).sum()))
+        if self.case.record is not None:
+            for name, val in self.case.record(sim, self).items():
+                self.extra[name].append(val)
 
     def to_dataset(self, sim, extra_attrs: dict | None = None) -> xr.Dataset:
         """The per-run dataset of the output contract (README, 'Output contract')."""
         prm = sim.params
         t = np.asarray(self.times)
         ymean = np.asarray(self.ymean)
-        if prm.case == "poiseuille":
-            L_eff = np.full(t.size, prm.L)
-            leff_doc = "plate distance L (walls at y = 0 and y = L)"
-        else:
+        case = self.case
+        if case.surface_rule:
             L_eff = ymean[:, -1] + 0.5 * self.l0
-            leff_doc = "film thickness: mean height of the top particle layer + l0/2"
+        else:
+            L_eff = np.full(t.size, case.run_length(prm))
+        leff_doc = case.leff_doc
         ds = xr.Dataset(
             data_vars=dict(
                 vx=(("time", "y"), np.asarray(self.vx), {
@@ -78,16 +85,23 @@ class ProfileRecorder:
                     "description": "wall particles at y = 0 (and y = L for the channel)"}),
             ),
         )
+        for name, attrs in case.series.items():
+            ds[name] = (("time",), np.asarray(self.extra[name], dtype=float), dict(attrs))
         fx, fy = prm.force
         config = {"run": prm.to_dict(), "scheme": sim.scheme.to_dict()}
         attrs = provenance(config)
+        angle = f", angle {prm.angle:g} deg" if case.inclined else ""
         attrs.update(
-            title=f"MPS {prm.case} run, angle {prm.angle:g} deg, spacing {prm.spacing:g} m",
+            title=f"MPS {prm.case} run{angle}, spacing {prm.spacing:g} m",
             case=prm.case, angle=prm.angle, spacing=prm.spacing, L=prm.L,
             periodic_length=prm.periodic_length, nu=prm.nu, rho=prm.rho, g=prm.g,
             normal_gravity_scale=prm.normal_gravity_scale, F_x=fx, F_y=fy,
             perturbation=prm.perturbation, seed=prm.seed,
         )
+        if not case.inclined:
+            del attrs["angle"]
+        if case.run_attrs is not None:
+            attrs.update(case.run_attrs(prm))
         for k, v in sim.scheme.to_dict().items():
             attrs[f"scheme_{k}"] = int(v) if isinstance(v, bool) else v
         for k, v in sim.stats().items():

@@ -279,18 +279,16 @@ def scheme_preset(name: str, **overrides) -> "Scheme":
     return Scheme.from_dict({**PRESETS[name], **overrides})
 
 
-CASES = ("poiseuille", "falling_film")
-
-
 @dataclass(frozen=True)
 class RunParams(_Options):
-    """The physical case (paper §3-4).
+    """The physical run: a case of ``mpsflow.cases`` and its settings.
 
-      case        'poiseuille' (§4.1, plates at y = 0 and y = L) or 'falling_film' (§4.2, plate at
-                  y = 0, free surface on top)
-      angle       inclination theta in degrees, 0 < theta < 90; body force (g sin theta,
-                  -normal_gravity_scale * g cos theta) reproduces Table 1
-      spacing     initial particle distance l0 (m); must divide L and periodic_length
+      case        a name of ``mpsflow.cases.CASES``: 'poiseuille' (§4.1, plates at y = 0 and
+                  y = L), 'falling_film' (§4.2, plate at y = 0, free surface on top), and the
+                  flows beyond the paper (docs/cases.md); the case checks the settings below
+      angle       inclination theta in degrees, 0 < theta < 90 (the inclined cases); body force
+                  (g sin theta, -normal_gravity_scale * g cos theta) reproduces Table 1
+      spacing     initial particle distance l0 (m); must divide the case's lengths
       L           channel width / nominal film thickness (m).  The paper does not state it; the
                   default 0.012 m is the multiple of all four of its spacings (0.2, 0.5, 0.8,
                   1.0 mm; their LCM is 4 mm) nearest the suggested 0.01 m with the finer resolution
@@ -300,6 +298,8 @@ class RunParams(_Options):
       t_end, output_interval  simulated time and profile recording interval (s)
       perturbation  random initial displacement of fluid particles, fraction of l0 (0 = lattice)
       seed        seed of that displacement
+      case_options  the case's own parameters ({name: value}, ``Case.parameters``; e.g. U of
+                  'couette'); left out of ``to_dict`` when empty
     """
 
     _what = "run"
@@ -317,10 +317,15 @@ class RunParams(_Options):
     output_interval: float = 0.01
     perturbation: float = 0.0
     seed: int = 0
+    case_options: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
-        _choices("case", self.case, CASES)
-        _in_range("angle", self.angle, 0.0, 90.0)
+        from .cases import get
+
+        case = get(self.case)
+        if not isinstance(self.case_options, dict):
+            raise ConfigError(f"case_options={self.case_options!r} must be a mapping of the "
+                              f"{self.case} parameters {case.parameter_names()}")
         for name in ("spacing", "L", "periodic_length", "nu", "rho", "t_end", "output_interval"):
             _positive(name, getattr(self, name))
         _positive("g", self.g, allow_zero=True)
@@ -328,29 +333,26 @@ class RunParams(_Options):
         _in_range("perturbation", self.perturbation, 0.0, 0.25, lo_open=False, hi_open=False)
         if self.seed < 0:
             raise ConfigError(f"seed={self.seed!r} must be an integer >= 0")
-        for name, length, minimum in (("L", self.L, 4), ("periodic_length", self.periodic_length, 1)):
-            ratio = length / self.spacing
-            if abs(ratio - round(ratio)) > 1e-6 * max(ratio, 1.0):
-                raise ConfigError(
-                    f"spacing={self.spacing!r} does not divide {name}={length!r} "
-                    f"({name}/spacing = {ratio:.6g}); choose a spacing with an integer ratio"
-                )
-            if round(ratio) < minimum:
-                raise ConfigError(
-                    f"spacing={self.spacing!r} gives {round(ratio)} particle layers across "
-                    f"{name}={length!r}; at least {minimum} are needed"
-                )
+        case.check(self)
         if self.output_interval > self.t_end:
             raise ConfigError(
                 f"output_interval={self.output_interval!r} is longer than t_end={self.t_end!r}; "
                 f"it must be <= t_end"
             )
 
+    def to_dict(self):
+        out = super().to_dict()
+        if not out["case_options"]:
+            del out["case_options"]
+        return out
+
     @property
     def force(self):
-        """Body force (F_x, F_y) in m/s2: g (sin theta, -s cos theta), Table 1 for s = 1."""
-        th = math.radians(self.angle)
-        return self.g * math.sin(th), -self.normal_gravity_scale * self.g * math.cos(th)
+        """Body force (F_x, F_y) in m/s2 of the case (``Case.force``): for the inclined plates
+        g (sin theta, -s cos theta), Table 1 for s = 1."""
+        from .cases import get
+
+        return get(self.case).force(self)
 
 
 def check_compatible(params: RunParams, scheme: Scheme) -> None:

@@ -21,7 +21,7 @@ import time as _time
 
 import numpy as np
 
-from . import boundaries, operators, pressure, stepper
+from . import boundaries, moving_wall, operators, pressure, stepper
 from .cases import Layout, build
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
@@ -102,6 +102,7 @@ class Simulation:
         self.kind = lay.kind.copy()
         self.plane, self.normal = lay.plane.copy(), lay.normal.copy()
         self.ids = np.arange(self.x.size)
+        self._wall_u0 = lay.wall_u  # moving walls (by particle id), None: every wall at rest
         n = self.x.size
         self.u = np.zeros(n)
         self.v = np.zeros(n)
@@ -281,6 +282,8 @@ class Simulation:
         s, b = self.scheme, self._buf
         if self.profile_phases:
             return self._step_phased(dt, nsub)
+        if self._wall_u0 is not None:  # a moving wall's source enters the viscous sub-steps
+            return self._step_phased(dt, nsub)
         T = self.timers
         vmax = self.l0 / dt
         t0 = _time.perf_counter()
@@ -338,10 +341,7 @@ class Simulation:
         s, prm, b, T = self.scheme, self.params, self._buf, self.timers
         x, y, u, v, kind = self.x, self.y, self.u, self.v, self.kind
         t0 = _time.perf_counter()
-        vres, viters = stepper.viscous_stage(
-            x, y, u, v, kind, self.plane, self.normal, self.start, self.nbr, self.re, self.Lx,
-            self.lap_coef, self.lap_mode, self.wall_mode, self.l0, prm.nu, dt, nsub, self.fx,
-            self.fy, s.viscosity == "implicit", self.surface, *self._vgroups)
+        vres, viters = self._viscous_stage(dt, nsub)
         stepper._move(x, y, u, v, kind, dt)
         # the pair pass writes the PND and neighbour count too (as in stepper.predict)
         ps, pe, pj, dx, dy, r, w, f = operators.pair_geometry(
@@ -389,6 +389,35 @@ class Simulation:
         self.time += dt
         self.step_count += 1
         self._raise_health(bad, code, dt)
+
+    def _viscous_stage(self, dt, nsub):
+        """``stepper.viscous_stage``; with a moving wall (``moving_wall``) its source is added
+        after each explicit sub-step (``nsub`` stages of one sub-step each) or before the
+        implicit solve."""
+        s, prm = self.scheme, self.params
+        implicit = s.viscosity == "implicit"
+
+        def stage(h, n):
+            return stepper.viscous_stage(
+                self.x, self.y, self.u, self.v, self.kind, self.plane, self.normal, self.start,
+                self.nbr, self.re, self.Lx, self.lap_coef, self.lap_mode, self.wall_mode,
+                self.l0, prm.nu, h, n, self.fx, self.fy, implicit, self.surface,
+                *self._vgroups)
+
+        if self._wall_u0 is None:
+            return stage(dt, nsub)
+        src = moving_wall.source_at(self.x, self.y, self.kind, self.plane, self.normal,
+                                    self.start, self.nbr, self.re, self.Lx, self.lap_coef,
+                                    self.lap_mode, self.wall_mode, self.l0, self.surface,
+                                    self._wall_u0[self.ids])
+        if implicit:
+            moving_wall.add_source(self.u, src, dt * prm.nu)
+            return stage(dt, nsub)
+        h = dt / nsub
+        for _ in range(nsub):
+            vres, _ = stage(h, 1)
+            moving_wall.add_source(self.u, src, h * prm.nu)
+        return vres, nsub
 
     def _raise_health(self, i, code, dt):
         if code == 0:

@@ -14,13 +14,15 @@ Sweeps (each a list of tuples):
 * ``ensemble_runs``: variant x case x angle x spacing x seed;
 * ``normal_gravity_runs``: the ablation runs the normal-gravity claims rest on;
 * ``scheme_study_runs``: a variant on the main grid with the main timing;
-* ``L_study_runs``: variant x L x case x angle x spacing.
+* ``L_study_runs``: variant x L x case x angle x spacing;
+* ``validation_runs``: case x preset x spacing, the flows beyond the paper (``validation``).
 """
 from __future__ import annotations
 
 import jsonschema
 
-from .scheme import ConfigError, RunParams, Scheme, check_compatible
+from . import cases
+from .scheme import PRESETS, ConfigError, RunParams, Scheme, check_compatible
 
 PHYSICS_KEYS = ("nu", "rho", "g", "L", "periodic_length", "normal_gravity_scale")
 TIMING_KEYS = ("t_end", "t_compare", "mean_window", "output_interval", "t_spinup")
@@ -107,6 +109,12 @@ def L_study_runs(cfg):
             for a in d["angles"] for s in d["spacings"]]
 
 
+def validation_runs(cfg):
+    """(case, preset, spacing) of every run of the validation target."""
+    v = cfg["validation"]
+    return [(c, p, s) for c in v["cases"] for p in v["presets"] for s in v["spacings"]]
+
+
 # ---- per-run options ----------------------------------------------------------------------------
 def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
     """The RunParams options of one run: only what that run depends on (``timing``: its
@@ -117,6 +125,71 @@ def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
                 t_end=tm["t_end"], output_interval=tm["output_interval"])
     opts.update(extra or {})
     return opts
+
+
+VALIDATION_TIMING = ("t_end", "output_interval")
+
+
+def validation_block(cfg, case) -> tuple[dict, dict]:
+    """(timing, case parameters) of ``validation.{case}``, the case's defaults filled in."""
+    block = dict(cfg["validation"].get(case) or {})
+    flow = cases.get(case)
+    timing = {k: block.pop(k, flow.defaults[k]) for k in VALIDATION_TIMING}
+    return timing, block
+
+
+def validation_options(cfg, case, spacing) -> dict:
+    """The RunParams options of one validation run (physics, the case's block)."""
+    timing, own = validation_block(cfg, case)
+    opts = {k: cfg["physics"][k] for k in PHYSICS_KEYS if k != "normal_gravity_scale"}
+    opts.update(case=case, spacing=float(spacing), **timing)
+    if own:
+        opts["case_options"] = own
+    return opts
+
+
+def validation_problems(cfg) -> list[str]:
+    """The validation block: known flows, each case's own keys and values (``Case``), every
+    run buildable (before any job)."""
+    v = cfg["validation"]
+    out = []
+    allowed = list(cases.validation_names())
+    for key in ["cases"] + [k for k in v if k not in ("cases", "presets", "spacings")]:
+        names = v["cases"] if key == "cases" else [key]
+        for name in names:
+            if name not in allowed:
+                where = "validation.cases" if key == "cases" else f"validation.{key}"
+                out.append(f"config key '{where}': {name!r} is not a validation flow; choose "
+                           f"one of {allowed}")
+    if out:
+        return out
+    for case in v["cases"]:
+        timing, own = validation_block(cfg, case)
+        try:
+            cases.get(case).check_options(own)
+        except ConfigError as err:
+            out.append(f"config key 'validation.{case}': {err}")
+            continue
+        for nm in VALIDATION_TIMING:
+            if not (isinstance(timing[nm], (int, float)) and timing[nm] > 0):
+                out.append(f"config key 'validation.{case}.{nm}': {timing[nm]!r} must be a "
+                           f"number > 0")
+        if out:
+            continue
+        out += timing_problems({**timing, "t_compare": timing["t_end"], "mean_window": 0.0},
+                               f"validation.{case}")
+        for preset in v["presets"]:
+            for spacing in v["spacings"]:
+                try:
+                    params = RunParams.from_dict(validation_options(cfg, case, spacing))
+                    check_compatible(params, Scheme.from_dict({**PRESETS[preset],
+                                                               **cfg["scheme"]}))
+                except ConfigError as err:
+                    key = {"spacing": "validation.spacings"}.get(err.key, f"validation.{case}")
+                    if err.key in PHYSICS_KEYS:
+                        key = f"physics.{err.key}"
+                    out.append(f"config key '{key}': {err}")
+    return list(dict.fromkeys(out))
 
 
 def scheme_options(cfg, variant=None, block="ablation", extra=None) -> dict:
@@ -263,4 +336,6 @@ def config_problems(cfg) -> list[str]:
     problems += _names_problems(cfg, cfg["L_study"]["variants"], "L_study.variants")
     if not problems:  # the runs are built only from options that passed the checks above
         problems += _run_problems(cfg)
+    if "validation" in cfg:
+        problems += validation_problems(cfg)
     return list(dict.fromkeys(problems))

@@ -12,16 +12,17 @@ import xarray as xr
 
 from . import io as _io
 from .analysis import COMPARISON_SCALARS, RUN_STATS, set_attrs
+from .cases import CASES
 from .metrics import fit_order
 
 DEFAULT_DIMS = ("case", "angle", "spacing")
-_CASE_ORDER = ("poiseuille", "falling_film")
 
 
 def _ordered(values, key):
     vals = list(dict.fromkeys(values))
-    if key == "case":
-        return sorted(vals, key=lambda c: (_CASE_ORDER.index(c) if c in _CASE_ORDER else 99, c))
+    if key == "case":  # the order of the case list (``cases.CASES``)
+        order = list(CASES)
+        return sorted(vals, key=lambda c: (order.index(c) if c in order else len(order), c))
     try:
         return sorted(vals)
     except TypeError:

@@ -9,7 +9,7 @@ import numpy as np
 import xarray as xr
 
 from mpsflow import io
-from mpsflow.analytic import SOLUTIONS
+from mpsflow.cases import CASES
 from mpsflow.scheme import RunParams, Scheme
 
 
@@ -34,7 +34,7 @@ def synthetic_run(case="poiseuille", angle=5.0, spacing=0.001, t_end=0.2, output
     else:
         L_eff = n * l0 + 0.5 * l0 + 1e-3 * l0 * np.sin(time)
     nu_eff = p.nu * (1.0 + damping)
-    sol = SOLUTIONS[case]
+    sol = CASES[case].solution
     y_mean = y[None, :] + 1e-3 * l0 * np.cos(time)[:, None] * (y[None, :] / L)
     vx = np.stack([sol(y_mean[i], time[i], Fx, nu_eff, L_eff[i]) for i in range(time.size)])
     if noise:

@@ -8,8 +8,8 @@ import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
-from mpsflow import study
-from mpsflow.scheme import CASES, Scheme
+from mpsflow import cases, study
+from mpsflow.scheme import PRESETS, Scheme
 from mpsflow.plots import FIGURES
 from mpsflow.study import fmt
 from mpsflow.tables import ABLATION_TABLE_VARS, TABLE_FILES
@@ -18,7 +18,7 @@ SCHEMA = "../schemas/config.schema.yaml"
 
 
 wildcard_constraints:
-    case="|".join(CASES),
+    case="|".join(cases.names()),
     angle=r"[0-9]+(\.[0-9]+)?",
     spacing=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
     variant=r"[A-Za-z0-9_]+",
@@ -26,6 +26,7 @@ wildcard_constraints:
     dt=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
     seed=r"[0-9]+",
     L=r"[0-9]+(\.[0-9]+)?(e-?[0-9]+)?",
+    preset="|".join(PRESETS),
 
 
 def check_config(cfg):
@@ -266,3 +267,44 @@ def reference_summaries():
             out[name] = path
     out.update({f"schemes/{v}": f"results/schemes/{v}/summary.nc" for v in config["scheme_studies"]})
     return out
+
+
+# ---- validation (the flows beyond the paper, validation.smk) ---------------------------------
+VALIDATION_SHELL = (
+    "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
+    "mpsflow simulate --case {wildcards.case} --preset {wildcards.preset} "
+    "--spacing {wildcards.spacing} --t-end {params.t_end} "
+    "--output-interval {params.output_interval} {params.sets} "
+    "--checkpoint-every-s {params.checkpoint_every_s} --resume "
+    "--threads {threads} --out {output} > {log} 2>&1"
+)
+
+
+def validation_params():
+    """The params of a validation run: its case block's timing, and ``--set`` options of the
+    physics, the case's own parameters and ``scheme`` (over the preset)."""
+
+    def opts(w):
+        return study.validation_options(config, w.case, w.spacing)
+
+    def sets(w):
+        o = opts(w)
+        pairs = {k: o[k] for k in study.PHYSICS_KEYS if k in o}
+        pairs.update(o.get("case_options", {}))
+        pairs.update(config["scheme"])
+        return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(pairs.items()))
+
+    return dict(t_end=lambda w: opts(w)["t_end"],
+                output_interval=lambda w: opts(w)["output_interval"], sets=sets,
+                checkpoint_every_s=config["checkpoint_every_s"])
+
+
+def validation_run_paths(wildcards=None):
+    return [f"results/validation/runs/{p}/{c}/dx{fmt(s)}.nc"
+            for c, p, s in study.validation_runs(config)]
+
+
+def validation_outputs():
+    cs = config["validation"]["cases"]
+    return (["results/validation.nc"] + [f"results/tables/validation_{c}.csv" for c in cs]
+            + [f"results/figures/validation_{c}.png" for c in cs])

@@ -1,7 +1,8 @@
 # Helpers of the particle rules (particles.smk): paths, config checks.  Uses the helpers of
-# common.smk (fmt, run_options).
-from mpsflow.scheme import PRESETS
+# common.smk (fmt, cases).
+from mpsflow.scheme import PRESETS, ConfigError, RunParams, Scheme
 from mpsflow.snapshots import check_interval
+from mpsflow.study import run_options
 
 
 PARTICLE_FIGURES = ("pressure_deviation", "velocity_ratio", "row_force")
@@ -48,7 +49,10 @@ def check_particles_config(cfg):
             problems.append(f"config key 'particles.times': {t} is not a snapshot time (a "
                             f"multiple of particles.snapshot_interval={dt} up to t_end="
                             f"{p['t_end']})")
-    n_layers = round(cfg["physics"]["L"] / p["spacing"]) - (p["case"] == "poiseuille")
+    try:
+        n_layers = cases.build(RunParams.from_dict(opts)).layer_y.size
+    except ConfigError:
+        n_layers = 0  # reported above
     for row in p["rows"]:
         if not 1 <= row <= n_layers:
             problems.append(f"config key 'particles.rows': {row} is not a fluid layer (1 .. "

@@ -334,6 +334,38 @@ properties:
         type: number
         minimum: 0
         default: 1.0
+  validation:
+    description: >
+      the flows beyond the paper, target `snakemake -j2 validation` (docs/cases.md): each case
+      of `cases` at every preset x spacing; a case's block holds its own parameters (couette: U;
+      resting_layer: H) and t_end / output_interval, checked by the case before any job
+    type: object
+    default: {}
+    properties:
+      cases:
+        description: validation flows to run (mpsflow.cases.validation_names)
+        type: array
+        items: {type: string, enum: [couette, resting_layer]}
+        uniqueItems: true
+        default: [couette, resting_layer]
+      presets:
+        description: scheme presets (mpsflow simulate --preset), one run each
+        type: array
+        items: {type: string, enum: [paper, consistent]}
+        uniqueItems: true
+        minItems: 1
+        default: [paper, consistent]
+      spacings:
+        description: initial particle distances l0 (m); each must divide the case's lengths
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 0.01}
+        uniqueItems: true
+        minItems: 1
+        default: [0.0002, 0.0005, 0.0008, 0.001]
+    additionalProperties:
+      description: one case's block (its parameters and timing, checked by the case)
+      type: object
+      additionalProperties: {type: number}
 $defs:
   timing:
     type: object

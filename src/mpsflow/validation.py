@@ -1,0 +1,97 @@
+"""The flows beyond the paper against their references (the ``validation`` target).
+
+``collect(entries)`` stacks each run's ``Case.analyse`` over (preset, spacing), one block of
+variables per flow named ``{case}_{var}`` (its own time axis ``{case}_time``, transient times
+``{case}_t_transient`` and layers ``{case}_layer``, padded with NaN where a coarser spacing has
+fewer), into ``results/validation.nc``; ``table(ds, case)`` is the flow's table (one row per
+preset and spacing, its scalars as columns) and ``Case.plot`` its figure.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable
+
+import pandas as pd
+import xarray as xr
+
+from . import io as _io
+from .cases import get
+
+VALIDATION_DIMS = ("preset", "spacing")
+
+
+def _own_dims(ds: xr.Dataset, case: str) -> xr.Dataset:
+    """Rename the analysis' dims to the flow's own, layers by index (their heights kept)."""
+    ren = {d: f"{case}_{'layer' if d == 'y' else d}" for d in ds.dims}
+    out = ds.rename({d: n for d, n in ren.items()})
+    if f"{case}_layer" in out.dims:
+        out = out.assign(layer_y=(f"{case}_layer", ds["y"].values)).drop_vars(f"{case}_layer")
+    return out.rename({v: f"{case}_{v}" for v in out.data_vars})
+
+
+def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict | None = None
+            ) -> xr.Dataset:
+    """``entries``: (case, preset, spacing, run dataset).  Returns the stacked analyses of every
+    flow (see the module docstring); a duplicated (case, preset, spacing) is an error."""
+    by_case: dict[str, dict] = {}
+    for case, preset, spacing, run in entries:
+        key = (preset, float(spacing))
+        cell = by_case.setdefault(case, {})
+        if key in cell:
+            raise ValueError(f"duplicate run {case}, preset {preset}, spacing {spacing:g}")
+        cell[key] = _own_dims(get(case).analyse(run), case).expand_dims(
+            preset=[preset], spacing=[float(spacing)])
+    blocks = []
+    for case, cells in by_case.items():
+        presets = list(dict.fromkeys(k[0] for k in cells))
+        rows = [xr.concat([cells[(p, s)] for s in sorted({k[1] for k in cells if k[0] == p})],
+                          dim="spacing", join="outer", combine_attrs="drop")
+                for p in presets]
+        blocks.append(xr.concat(rows, dim="preset", join="outer", combine_attrs="drop"))
+    ds = xr.merge(blocks, join="outer", combine_attrs="drop")
+    ds["spacing"].attrs.update(units="m", long_name="initial particle spacing l0")
+    ds["preset"].attrs["long_name"] = "scheme preset (mpsflow simulate --preset)"
+    ds.attrs.update(_io.provenance(config or {}))
+    ds.attrs["title"] = "mpsflow validation: flows beyond the paper against their references"
+    ds.attrs["cases"] = " ".join(by_case)
+    return ds
+
+
+def flow(ds: xr.Dataset, case: str) -> xr.Dataset:
+    """The variables of one flow, with their names and dims as ``Case.analyse`` gives them."""
+    pre = f"{case}_"
+    sub = ds[[v for v in ds.data_vars if v.startswith(pre)]]
+    sub = sub.rename({v: v[len(pre):] for v in sub.data_vars})
+    return sub.rename({d: d[len(pre):] for d in sub.dims if d.startswith(pre)})
+
+
+def table(ds: xr.Dataset, case: str) -> pd.DataFrame:
+    """One row per (preset, spacing): the flow's scalars, and a column per transient time."""
+    f = flow(ds, case)
+    df = f[[v for v in f.data_vars if set(f[v].dims) == set(VALIDATION_DIMS)]].to_dataframe()
+    for v in f.data_vars:
+        extra = [d for d in f[v].dims if d not in VALIDATION_DIMS]
+        if extra == ["t_transient"]:
+            for t in f["t_transient"].values:
+                df[f"{v} t={t:g} s"] = f[v].sel(t_transient=t).transpose(
+                    *VALIDATION_DIMS).values.ravel()
+    df = df.reset_index()
+    df["spacing"] = df["spacing"].map(lambda s: f"{s:g}")
+    return df
+
+
+def write_tables(ds: xr.Dataset, outdir) -> list[Path]:
+    """``validation_{case}.csv`` of every flow in ``ds`` (atomically)."""
+    paths = []
+    for case in ds.attrs["cases"].split():
+        text = table(ds, case).to_csv(index=False, float_format="%.5g")
+        paths.append(_io.write_text_atomic(text, Path(outdir) / f"validation_{case}.csv"))
+    return paths
+
+
+def write_figures(ds: xr.Dataset, outdir) -> list[Path]:
+    """``validation_{case}.png`` of every flow (``Case.plot``)."""
+    return [get(c).plot(flow(ds, c), Path(outdir) / f"validation_{c}.png")
+            for c in ds.attrs["cases"].split()]
+
+
