@@ -116,7 +116,7 @@ particles:
 # results/tables/validation_{case}.csv, results/figures/validation_{case}.png.  Not part of the
 # default target.  Each case's block: its own parameters and its t_end / output_interval.
 validation:
-  cases: [couette, resting_layer]
+  cases: [couette, resting_layer, dam_break]
   presets: [paper, consistent]
   spacings: [0.0002, 0.0005, 0.0008, 0.001]
   couette:
@@ -127,3 +127,12 @@ validation:
     H: 0.012                 # m, the layer's depth
     t_end: 0.5
     output_interval: 0.01
+  dam_break:                 # Koshizuka & Oka (1996): a = 0.146 m, a tank 4a wide
+    a: 0.146                 # m, column width (height 2a)
+    tank_width: 0.584
+    tank_height: 0.438
+    nu: 1.0e-6               # water (physics.nu is the paper's 1e-3)
+    spacings: [0.0073, 0.00365]   # a/20, a/40
+    t_end: 0.3               # s: T = t sqrt(2g/a) = 3.5, past the T <= 3 of the comparison
+    output_interval: 0.005
+    snapshot_interval: 0.1

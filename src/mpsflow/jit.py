@@ -41,22 +41,18 @@ PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
 #: The modules whose code or global constants compiled kernels can reach: those that define
 #: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the
 #: set from the sources and checks it against this one).
-NUMERIC_MODULES = ("boundaries", "cases", "compile_lock", "jit", "kernels", "linsolve",
-                   "moving_wall", "neighbours", "operators", "pressure", "scheme", "solver",
-                   "stepper")
+NUMERIC_MODULES = ("boundaries", "compile_lock", "jit", "kernels", "linsolve", "moving_wall",
+                   "neighbours", "operators", "pressure", "scheme", "solver", "stepper")
 
 
 def numerics_fingerprint(root: str | Path | None = None,
                          modules: tuple[str, ...] = NUMERIC_MODULES) -> str:
-    """sha256 of the sources of ``modules`` (files ``root/<name>.py``, or every ``*.py`` of a
-    subpackage ``root/<name>/`` in name order; by default this package's), in the order given."""
+    """sha256 of the sources of ``modules`` (files ``root/<name>.py``, by default this
+    package's), in the order given."""
     root = Path(__file__).resolve().parent if root is None else Path(root)
     h = hashlib.sha256()
     for name in modules:
-        path = root / f"{name}.py"
-        files = [path] if path.exists() else sorted((root / name).glob("*.py"))
-        for f in files:
-            h.update(name.encode() + b"\0" + f.read_bytes() + b"\0")
+        h.update(name.encode() + b"\0" + (root / f"{name}.py").read_bytes() + b"\0")
     return h.hexdigest()
 
 

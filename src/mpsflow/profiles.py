@@ -20,7 +20,7 @@ from .kernels import FLUID
 class ProfileRecorder:
     def __init__(self, sim):
         self.layer_y = sim.layout.layer_y
-        self.j0 = int(round(self.layer_y[0] / sim.l0))
+        self.j0 = int(round(self.layer_y[0] / sim.l0)) if self.layer_y.size else 0
         self.l0 = sim.l0
         self.times, self.vx, self.ymean, self.count = [], [], [], []
         self.umax, self.ppe, self.dt, self.nsurf = [], [], [], []
@@ -31,12 +31,13 @@ class ProfileRecorder:
         fl = sim.kind == FLUID
         y = sim.y[fl]
         nl = self.layer_y.size
-        j = np.clip(np.rint(y / self.l0).astype(np.int64) - self.j0, 0, nl - 1)
-        cnt = np.bincount(j, minlength=nl).astype(float)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self.vx.append(np.bincount(j, weights=sim.u[fl], minlength=nl) / cnt)
-            self.ymean.append(np.bincount(j, weights=y, minlength=nl) / cnt)
-        self.count.append(cnt)
+        if nl:  # a flow without layers (no layer_y) records no profile
+            j = np.clip(np.rint(y / self.l0).astype(np.int64) - self.j0, 0, nl - 1)
+            cnt = np.bincount(j, minlength=nl).astype(float)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                self.vx.append(np.bincount(j, weights=sim.u[fl], minlength=nl) / cnt)
+                self.ymean.append(np.bincount(j, weights=y, minlength=nl) / cnt)
+            self.count.append(cnt)
         self.times.append(sim.time)
         self.umax.append(float(np.sqrt((sim.u[fl] ** 2 + sim.v[fl] ** 2).max())))
         self.ppe.append(ppe_mean)
@@ -50,21 +51,23 @@ class ProfileRecorder:
         """The per-run dataset of the output contract (README, 'Output contract')."""
         prm = sim.params
         t = np.asarray(self.times)
-        ymean = np.asarray(self.ymean)
         case = self.case
+        layers = self.layer_y.size > 0
+        shape = (t.size, self.layer_y.size)
+        ymean = np.asarray(self.ymean) if layers else np.zeros(shape)
         if case.surface_rule:
             L_eff = ymean[:, -1] + 0.5 * self.l0
         else:
-            L_eff = np.full(t.size, case.run_length(prm))
+            L_eff = np.full(t.size, case.run_length(prm) if case.run_length else np.nan)
         leff_doc = case.leff_doc
         ds = xr.Dataset(
             data_vars=dict(
-                vx=(("time", "y"), np.asarray(self.vx), {
+                vx=(("time", "y"), np.asarray(self.vx) if layers else np.zeros(shape), {
                     "units": "m s-1", "long_name": "x-averaged fluid velocity of the particle layer",
                     "standard_name": "x_velocity"}),
                 y_mean=(("time", "y"), ymean, {
                     "units": "m", "long_name": "mean height of the layer's particles"}),
-                count=(("time", "y"), np.asarray(self.count), {
+                count=(("time", "y"), np.asarray(self.count) if layers else np.zeros(shape), {
                     "units": "1", "long_name": "number of fluid particles in the layer"}),
                 L_eff=(("time",), L_eff, {
                     "units": "m", "long_name": "length used in the series solution",
@@ -85,6 +88,8 @@ class ProfileRecorder:
                     "description": "wall particles at y = 0 (and y = L for the channel)"}),
             ),
         )
+        if not layers:  # no layer profile: the flow's own series (Case.record) instead
+            ds = ds.drop_vars(["vx", "y_mean", "count", "L_eff", "y"])
         for name, attrs in case.series.items():
             ds[name] = (("time",), np.asarray(self.extra[name], dtype=float), dict(attrs))
         fx, fy = prm.force

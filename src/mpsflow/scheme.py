@@ -358,8 +358,10 @@ class RunParams(_Options):
 def check_compatible(params: RunParams, scheme: Scheme) -> None:
     """Checks that need both objects: the periodic box must hold at least 3 neighbour-search cells
     (cell size (re_factor + skin) * spacing), as ``neighbours.grid_shape`` requires."""
+    from .cases import get
+
     cutoff = scheme.re_factor * params.spacing + scheme.skin * params.spacing
-    ncx = int(math.floor(params.periodic_length / cutoff))
+    ncx = int(math.floor(get(params.case).box_length(params) / cutoff))
     if ncx < 3:
         raise ConfigError(
             f"periodic_length={params.periodic_length!r} is too short for spacing="

@@ -22,7 +22,6 @@ import time as _time
 import numpy as np
 
 from . import boundaries, moving_wall, operators, pressure, stepper
-from .cases import Layout, build
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
@@ -95,7 +94,9 @@ class Simulation:
         self.lc = LatticeConstants(l0, s.re_factor)
         self.re = self.lc.re
         self.cutoff = self.re + s.skin * l0
-        lay: Layout = build(params)
+        from .cases import build  # the flow's layout (not numerics: no kernel reaches it)
+
+        lay = build(params)
         self.layout = lay
         self.Lx = lay.Lx
         self.x, self.y = lay.x.copy(), lay.y.copy()

@@ -110,9 +110,11 @@ def L_study_runs(cfg):
 
 
 def validation_runs(cfg):
-    """(case, preset, spacing) of every run of the validation target."""
+    """(case, preset, spacing) of every run of the validation target (a case's block may give
+    its own ``spacings``)."""
     v = cfg["validation"]
-    return [(c, p, s) for c in v["cases"] for p in v["presets"] for s in v["spacings"]]
+    return [(c, p, s) for c in v["cases"] for p in v["presets"]
+            for s in (v.get(c) or {}).get("spacings", v["spacings"])]
 
 
 # ---- per-run options ----------------------------------------------------------------------------
@@ -128,24 +130,38 @@ def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
 
 
 VALIDATION_TIMING = ("t_end", "output_interval")
+#: keys of a validation case block that are not the case's parameters
+VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval")
+#: RunParams options a validation case block may set over ``physics`` (e.g. the dam break's nu)
+VALIDATION_RUN_KEYS = ("nu", "rho", "g")
 
 
-def validation_block(cfg, case) -> tuple[dict, dict]:
-    """(timing, case parameters) of ``validation.{case}``, the case's defaults filled in."""
+def validation_block(cfg, case) -> tuple[dict, dict, dict]:
+    """(timing, case parameters, run options over physics) of ``validation.{case}``, the
+    case's default timing filled in (``snapshot_interval``, ``spacings`` left out)."""
     block = dict(cfg["validation"].get(case) or {})
     flow = cases.get(case)
     timing = {k: block.pop(k, flow.defaults[k]) for k in VALIDATION_TIMING}
-    return timing, block
+    for k in VALIDATION_KEYS:
+        block.pop(k, None)
+    run = {k: block.pop(k) for k in VALIDATION_RUN_KEYS if k in block}
+    return timing, block, run
 
 
 def validation_options(cfg, case, spacing) -> dict:
     """The RunParams options of one validation run (physics, the case's block)."""
-    timing, own = validation_block(cfg, case)
+    timing, own, run = validation_block(cfg, case)
     opts = {k: cfg["physics"][k] for k in PHYSICS_KEYS if k != "normal_gravity_scale"}
+    opts.update(run)
     opts.update(case=case, spacing=float(spacing), **timing)
     if own:
         opts["case_options"] = own
     return opts
+
+
+def validation_snapshot_interval(cfg, case):
+    """``validation.{case}.snapshot_interval`` (s) or None: the runs keep no snapshots."""
+    return (cfg["validation"].get(case) or {}).get("snapshot_interval")
 
 
 def validation_problems(cfg) -> list[str]:
@@ -164,11 +180,19 @@ def validation_problems(cfg) -> list[str]:
     if out:
         return out
     for case in v["cases"]:
-        timing, own = validation_block(cfg, case)
+        timing, own, _ = validation_block(cfg, case)
+        flow = cases.get(case)
         try:
-            cases.get(case).check_options(own)
+            flow.check_options(own)
         except ConfigError as err:
-            out.append(f"config key 'validation.{case}': {err}")
+            allowed = sorted(flow.parameter_names() + list(VALIDATION_KEYS)
+                             + list(VALIDATION_RUN_KEYS))
+            out.append(f"config key 'validation.{case}': {err} (the block's keys: {allowed})")
+            continue
+        spacings = (v.get(case) or {}).get("spacings", v["spacings"])
+        if not isinstance(spacings, list) or not spacings:
+            out.append(f"config key 'validation.{case}.spacings': {spacings!r} must be a "
+                       f"non-empty list of spacings (m)")
             continue
         for nm in VALIDATION_TIMING:
             if not (isinstance(timing[nm], (int, float)) and timing[nm] > 0):
@@ -178,14 +202,24 @@ def validation_problems(cfg) -> list[str]:
             continue
         out += timing_problems({**timing, "t_compare": timing["t_end"], "mean_window": 0.0},
                                f"validation.{case}")
+        snap = validation_snapshot_interval(cfg, case)
+        if snap is not None:
+            from .snapshots import check_interval
+
+            try:
+                check_interval(snap, timing["output_interval"], timing["t_end"])
+            except ValueError as err:
+                out.append(f"config key 'validation.{case}.snapshot_interval': {err}")
         for preset in v["presets"]:
-            for spacing in v["spacings"]:
+            for spacing in spacings:
                 try:
                     params = RunParams.from_dict(validation_options(cfg, case, spacing))
                     check_compatible(params, Scheme.from_dict({**PRESETS[preset],
                                                                **cfg["scheme"]}))
                 except ConfigError as err:
-                    key = {"spacing": "validation.spacings"}.get(err.key, f"validation.{case}")
+                    key = {"spacing": f"validation.{case}.spacings" if "spacings" in
+                           (v.get(case) or {}) else "validation.spacings"}.get(
+                        err.key, f"validation.{case}")
                     if err.key in PHYSICS_KEYS:
                         key = f"physics.{err.key}"
                     out.append(f"config key '{key}': {err}")

@@ -18,6 +18,8 @@ from . import io as _io
 from .cases import get
 
 VALIDATION_DIMS = ("preset", "spacing")
+#: dimensions of an analysis whose values become table columns (the rest: figures only)
+SHORT_DIMS = ("t_transient", "column")
 
 
 def _own_dims(ds: xr.Dataset, case: str) -> xr.Dataset:
@@ -69,12 +71,13 @@ def table(ds: xr.Dataset, case: str) -> pd.DataFrame:
     """One row per (preset, spacing): the flow's scalars, and a column per transient time."""
     f = flow(ds, case)
     df = f[[v for v in f.data_vars if set(f[v].dims) == set(VALIDATION_DIMS)]].to_dataframe()
-    for v in f.data_vars:
+    for v in f.data_vars:  # one more short dimension (transient times, data sets): a column each
         extra = [d for d in f[v].dims if d not in VALIDATION_DIMS]
-        if extra == ["t_transient"]:
-            for t in f["t_transient"].values:
-                df[f"{v} t={t:g} s"] = f[v].sel(t_transient=t).transpose(
-                    *VALIDATION_DIMS).values.ravel()
+        if len(extra) == 1 and extra[0] in SHORT_DIMS:
+            d = extra[0]
+            for val in f[d].values:
+                label = f"t={val:g} s" if d == "t_transient" else f"{val}"
+                df[f"{v} {label}"] = f[v].sel({d: val}).transpose(*VALIDATION_DIMS).values.ravel()
     df = df.reset_index()
     df["spacing"] = df["spacing"].map(lambda s: f"{s:g}")
     return df

@@ -274,7 +274,7 @@ VALIDATION_SHELL = (
     "NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS={threads} "
     "mpsflow simulate --case {wildcards.case} --preset {wildcards.preset} "
     "--spacing {wildcards.spacing} --t-end {params.t_end} "
-    "--output-interval {params.output_interval} {params.sets} "
+    "--output-interval {params.output_interval} {params.sets} {params.snapshots} "
     "--checkpoint-every-s {params.checkpoint_every_s} --resume "
     "--threads {threads} --out {output} > {log} 2>&1"
 )
@@ -294,9 +294,13 @@ def validation_params():
         pairs.update(config["scheme"])
         return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(pairs.items()))
 
+    def snapshots(w):
+        dt = study.validation_snapshot_interval(config, w.case)
+        return "" if dt is None else f"--snapshot-interval {dt}"
+
     return dict(t_end=lambda w: opts(w)["t_end"],
                 output_interval=lambda w: opts(w)["output_interval"], sets=sets,
-                checkpoint_every_s=config["checkpoint_every_s"])
+                snapshots=snapshots, checkpoint_every_s=config["checkpoint_every_s"])
 
 
 def validation_run_paths(wildcards=None):

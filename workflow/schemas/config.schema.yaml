@@ -345,9 +345,9 @@ properties:
       cases:
         description: validation flows to run (mpsflow.cases.validation_names)
         type: array
-        items: {type: string, enum: [couette, resting_layer]}
+        items: {type: string, enum: [couette, resting_layer, dam_break]}
         uniqueItems: true
-        default: [couette, resting_layer]
+        default: [couette, resting_layer, dam_break]
       presets:
         description: scheme presets (mpsflow simulate --preset), one run each
         type: array
@@ -363,9 +363,13 @@ properties:
         minItems: 1
         default: [0.0002, 0.0005, 0.0008, 0.001]
     additionalProperties:
-      description: one case's block (its parameters and timing, checked by the case)
+      description: >
+        one case's block: its parameters, t_end, output_interval, and optionally nu / rho / g
+        over physics, its own spacings and a snapshot_interval (checked by the case)
       type: object
-      additionalProperties: {type: number}
+      additionalProperties:
+        type: [number, array]
+        items: {type: number, exclusiveMinimum: 0}
 $defs:
   timing:
     type: object

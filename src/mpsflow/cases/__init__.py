@@ -8,12 +8,12 @@ ask the case (``get(name)``) and branch on no case name.  Adding a flow: docs/ca
 from __future__ import annotations
 
 from ..scheme import ConfigError
-from . import couette, falling_film, poiseuille, resting_layer
+from . import couette, dam_break, falling_film, poiseuille, resting_layer
 from .base import Case, Layout, Param
 
 #: every case, in the order tables and figures list them
 CASES: dict[str, Case] = {c.name: c for c in (poiseuille.CASE, falling_film.CASE, couette.CASE,
-                                                resting_layer.CASE)}
+                                                resting_layer.CASE, dam_break.CASE)}
 
 
 def names() -> tuple[str, ...]:

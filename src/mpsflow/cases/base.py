@@ -158,6 +158,10 @@ def _no_check(params):
     return None
 
 
+def _periodic_length(params):
+    return params.periodic_length
+
+
 @dataclass(frozen=True)
 class Case:
     """Everything that is one flow's own (see docs/cases.md).
@@ -183,6 +187,8 @@ class Case:
       analyse            run dataset -> the case's comparison with its reference (the flows
                          beyond the paper; the paper's cases use ``analysis.analyse_run``)
       plot               (its block of validation.nc, ``validation.flow``, path) -> the figure
+      box_length         RunParams -> the search grid's periodic length in x (default
+                         periodic_length; ``scheme.check_compatible`` checks it)
     """
 
     name: str
@@ -207,6 +213,7 @@ class Case:
     run_attrs: Callable | None = None
     analyse: Callable | None = None
     plot: Callable | None = None
+    box_length: Callable = _periodic_length
 
     def parameter_names(self):
         return [p.name for p in self.parameters]
