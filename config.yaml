@@ -136,3 +136,5 @@ validation:
     t_end: 0.3               # s: T = t sqrt(2g/a) = 3.5, past the T <= 3 of the comparison
     output_interval: 0.005
     snapshot_interval: 0.1
+    scheme: {collision: true}     # Koshizuka's collision model (without it the paper scheme
+                                  # puts a particle through the bottom wall at t = 0.21 s, a/20)

@@ -73,3 +73,41 @@ def test_analysis_params_follow_the_timing_block():
     assert (p["t_compare"], p["mean_window"], p["t_spinup"]) == (2.0, 1.0, 0.01)
     assert p["labels"] == {"variant": "x"}
     assert study.analysis_params(cfg, "falling_film")["t_spinup"] == 0.04
+
+
+# ---- the validation block (the flows beyond the paper) ------------------------------------------
+def test_validation_runs_of_the_default_config():
+    cfg = resolved()
+    runs = study.validation_runs(cfg)
+    assert len(runs) == 2 * 2 * 4 + 2 * 2  # couette, resting layer: 4 spacings; dam break: 2
+    assert ("dam_break", "paper", 0.00365) in runs
+    opts = study.validation_options(cfg, "dam_break", 0.0073)
+    assert opts["nu"] == 1e-6 and opts["case_options"]["a"] == 0.146 and opts["t_end"] == 0.3
+    assert study.validation_scheme(cfg, "dam_break", "consistent")["collision"] is True
+    assert study.validation_snapshot_interval(cfg, "couette") is None
+
+
+@pytest.mark.parametrize("overrides,expect", [
+    ({"validation": {"couette": {"U": -0.01}}},
+     "config key 'validation.couette': couette.U=-0.01 must be > 0"),
+    ({"validation": {"couette": {"V": 1.0}}},
+     "config key 'validation.couette': unknown couette parameter 'V'; allowed: ['U']"),
+    ({"validation": {"dam_break": {"a": 0.3}}},
+     "config key 'validation.dam_break': dam_break.a=0.3: the column (height 2a = 0.6 m) must "
+     "fit under dam_break.tank_height=0.438"),
+    ({"validation": {"dam_break": {"tank_width": 0.5}}},
+     "config key 'validation.dam_break.spacings': spacing=0.0073 does not divide "
+     "dam_break.tank_width=0.5"),
+    ({"validation": {"resting_layer": {"H": 0.0105}}},
+     "config key 'validation.spacings': spacing=0.0002 does not divide resting_layer.H=0.0105"),
+    ({"validation": {"poiseuille": {"U": 1.0}}},
+     "config key 'validation.poiseuille': 'poiseuille' is not a validation flow; choose one of "
+     "['couette', 'resting_layer', 'dam_break']"),
+    ({"validation": {"dam_break": {"snapshot_interval": 0.007}}},
+     "config key 'validation.dam_break.snapshot_interval'"),
+    ({"validation": {"dam_break": {"scheme": {"collision": "maybe"}}}},
+     "config key 'validation.dam_break.scheme': collision='maybe' must be of type bool"),
+])
+def test_validation_problems_name_the_key(overrides, expect):
+    problems = study.config_problems(resolved(overrides))
+    assert any(expect in p for p in problems), problems

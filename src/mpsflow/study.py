@@ -131,7 +131,7 @@ def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
 
 VALIDATION_TIMING = ("t_end", "output_interval")
 #: keys of a validation case block that are not the case's parameters
-VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval")
+VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval", "scheme")
 #: RunParams options a validation case block may set over ``physics`` (e.g. the dam break's nu)
 VALIDATION_RUN_KEYS = ("nu", "rho", "g")
 
@@ -157,6 +157,13 @@ def validation_options(cfg, case, spacing) -> dict:
     if own:
         opts["case_options"] = own
     return opts
+
+
+def validation_scheme(cfg, case, preset) -> dict:
+    """The Scheme options of a validation run: the preset, ``scheme``, then the case block's
+    ``scheme`` (e.g. the dam break's collision model)."""
+    own = (cfg["validation"].get(case) or {}).get("scheme", {})
+    return {**PRESETS[preset], **cfg["scheme"], **own}
 
 
 def validation_snapshot_interval(cfg, case):
@@ -189,6 +196,16 @@ def validation_problems(cfg) -> list[str]:
                              + list(VALIDATION_RUN_KEYS))
             out.append(f"config key 'validation.{case}': {err} (the block's keys: {allowed})")
             continue
+        own_scheme = (v.get(case) or {}).get("scheme", {})
+        if not isinstance(own_scheme, dict):
+            out.append(f"config key 'validation.{case}.scheme': {own_scheme!r} must be a "
+                       f"mapping of Scheme options")
+            continue
+        try:
+            Scheme.from_dict({**cfg["scheme"], **own_scheme})
+        except ConfigError as err:
+            out.append(f"config key 'validation.{case}.scheme': {err}")
+            continue
         spacings = (v.get(case) or {}).get("spacings", v["spacings"])
         if not isinstance(spacings, list) or not spacings:
             out.append(f"config key 'validation.{case}.spacings': {spacings!r} must be a "
@@ -214,8 +231,8 @@ def validation_problems(cfg) -> list[str]:
             for spacing in spacings:
                 try:
                     params = RunParams.from_dict(validation_options(cfg, case, spacing))
-                    check_compatible(params, Scheme.from_dict({**PRESETS[preset],
-                                                               **cfg["scheme"]}))
+                    check_compatible(params, Scheme.from_dict(
+                        validation_scheme(cfg, case, preset)))
                 except ConfigError as err:
                     key = {"spacing": f"validation.{case}.spacings" if "spacings" in
                            (v.get(case) or {}) else "validation.spacings"}.get(

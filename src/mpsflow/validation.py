@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable
 
+import numpy as np
 import pandas as pd
 import xarray as xr
 
@@ -27,8 +28,11 @@ def _own_dims(ds: xr.Dataset, case: str) -> xr.Dataset:
     ren = {d: f"{case}_{'layer' if d == 'y' else d}" for d in ds.dims}
     out = ds.rename({d: n for d, n in ren.items()})
     if f"{case}_layer" in out.dims:
-        out = out.assign(layer_y=(f"{case}_layer", ds["y"].values)).drop_vars(f"{case}_layer")
-    return out.rename({v: f"{case}_{v}" for v in out.data_vars})
+        out = out.assign(layer_y=(f"{case}_layer", ds["y"].values))
+    out = out.rename({v: f"{case}_{v}" for v in out.data_vars})
+    # index dims (layers, particles) by number, so runs with fewer are padded with NaN
+    return out.assign_coords({d: np.arange(out.sizes[d]) for d in out.dims
+                              if d in (f"{case}_layer", f"{case}_particle")})
 
 
 def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict | None = None
@@ -78,7 +82,7 @@ def table(ds: xr.Dataset, case: str) -> pd.DataFrame:
             for val in f[d].values:
                 label = f"t={val:g} s" if d == "t_transient" else f"{val}"
                 df[f"{v} {label}"] = f[v].sel({d: val}).transpose(*VALIDATION_DIMS).values.ravel()
-    df = df.reset_index()
+    df = df.dropna(how="all").reset_index()  # the spacings of the other flows
     df["spacing"] = df["spacing"].map(lambda s: f"{s:g}")
     return df
 

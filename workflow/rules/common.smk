@@ -292,6 +292,7 @@ def validation_params():
         pairs = {k: o[k] for k in study.PHYSICS_KEYS if k in o}
         pairs.update(o.get("case_options", {}))
         pairs.update(config["scheme"])
+        pairs.update((config["validation"].get(w.case) or {}).get("scheme", {}))
         return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(pairs.items()))
 
     def snapshots(w):

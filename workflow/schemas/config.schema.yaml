@@ -343,11 +343,13 @@ properties:
     default: {}
     properties:
       cases:
-        description: validation flows to run (mpsflow.cases.validation_names)
+        description: >
+          validation flows to run (mpsflow.cases.validation_names); dam_break needs its own
+          block (spacings that divide its lengths, water's nu), as config.yaml has
         type: array
         items: {type: string, enum: [couette, resting_layer, dam_break]}
         uniqueItems: true
-        default: [couette, resting_layer, dam_break]
+        default: [couette, resting_layer]
       presets:
         description: scheme presets (mpsflow simulate --preset), one run each
         type: array
@@ -365,10 +367,11 @@ properties:
     additionalProperties:
       description: >
         one case's block: its parameters, t_end, output_interval, and optionally nu / rho / g
-        over physics, its own spacings and a snapshot_interval (checked by the case)
+        over physics, its own spacings, a snapshot_interval and scheme options (checked by the
+        case)
       type: object
       additionalProperties:
-        type: [number, array]
+        type: [number, array, object]
         items: {type: number, exclusiveMinimum: 0}
 $defs:
   timing:

@@ -95,7 +95,8 @@ def plot(f: xr.Dataset, path):
     from ..plots import _colors, _save
 
     presets = [str(p) for p in f["preset"].values]
-    spacings = f["spacing"].values
+    spacings = np.array([sp for sp in f["spacing"].values
+                         if np.isfinite(f["error_pct"].sel(spacing=sp)).any()])
     fig, axes = plt.subplots(len(presets), 2, figsize=(10, 3.8 * len(presets)), squeeze=False)
     t = f["time"].values
     show = list(f["t_transient"].values) + [t[-1]]

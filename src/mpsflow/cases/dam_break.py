@@ -169,11 +169,18 @@ def plot(f: xr.Dataset, path):
     presets = [str(p) for p in f["preset"].values]
     spacings = f["spacing"].values
     has_snap = "snap_x" in f
-    fig, axes = plt.subplots(1, 3 if has_snap else 2, figsize=(15 if has_snap else 10, 4))
+    nsnap = f.sizes.get("snap", 0) if has_snap else 0
+    fig = plt.figure(figsize=(12, 8 if nsnap else 4))
+    grid = fig.add_gridspec(2 if nsnap else 1, max(nsnap, 2))
+    half = max(nsnap, 2) // 2
+    axes = [fig.add_subplot(grid[0, :half]), fig.add_subplot(grid[0, half:])]
+    spacings = [sp for sp in spacings if np.isfinite(f["Z"].sel(spacing=sp)).any()]
     cols = _colors(len(spacings))
     for pre, ls in zip(presets, ("-", "--", ":")):
         for c, sp in zip(cols, spacings):
             one = f.sel(preset=pre, spacing=sp)
+            if not np.isfinite(one["Z"]).any():
+                continue
             axes[0].plot(one["T"].values, one["Z"].values, ls, color=c,
                          label=f"{pre}, l0 = {sp * 1e3:g} mm")
             axes[1].plot(one["T_height"].values, one["H"].values, ls, color=c)
@@ -186,14 +193,18 @@ def plot(f: xr.Dataset, path):
                 title="surge front")
     axes[0].legend(fontsize=6)
     axes[1].set(xlabel="t sqrt(g/a)", ylabel="H = eta/(2a)", title="residual column height")
-    if has_snap:
-        one = f.sel(preset=presets[0], spacing=spacings.min())
-        for k, c in enumerate(_colors(one.sizes["snap"])):
-            x, y = one["snap_x"].values[k], one["snap_y"].values[k]
-            axes[2].plot(x, y, ".", ms=0.5, color=c, label=f"t = {float(one['snap'][k]):g} s")
-        axes[2].set(aspect="equal", xlabel="x (m)", ylabel="y (m)",
-                    title=f"{presets[0]}, l0 = {spacings.min() * 1e3:g} mm")
-        axes[2].legend(fontsize=6, markerscale=10)
+    runs = [(p, sp) for sp in sorted(spacings) for p in presets
+            if has_snap and np.isfinite(f["snap_x"].sel(preset=p, spacing=sp)).any()]
+    if runs:  # the finest run with snapshots, one panel per snapshot time
+        pre, sp = runs[0]
+        one = f.sel(preset=pre, spacing=sp)
+        xmax = float(np.nanmax(one["snap_x"].values))
+        for k in range(nsnap):
+            ax = fig.add_subplot(grid[1, k])
+            ax.set_xlim(0.0, xmax)
+            ax.plot(one["snap_x"].values[k], one["snap_y"].values[k], ".", ms=1.0, color="C0")
+            ax.set(aspect="equal", xlabel="x from the left wall (m)", ylabel="y (m)",
+                   title=f"{pre}, l0 = {sp * 1e3:g} mm, t = {float(one['snap'][k]):g} s")
     fig.suptitle("dam break, n^2 = 2")
     return _save(fig, path)
 

@@ -78,6 +78,8 @@ def plot(f: xr.Dataset, path):
 
     from ..plots import _save
 
+    keep = [s for s in f["spacing"].values if np.isfinite(f["u_max"].sel(spacing=s)).any()]
+    f = f.sel(spacing=keep)
     sp = f["spacing"].values * 1e3
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for pre, mk in zip([str(p) for p in f["preset"].values], "os^v"):
