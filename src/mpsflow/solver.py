@@ -393,8 +393,8 @@ class Simulation:
 
     def _viscous_stage(self, dt, nsub):
         """``stepper.viscous_stage``; with a moving wall (``moving_wall``) its source is added
-        after each explicit sub-step (``nsub`` stages of one sub-step each) or before the
-        implicit solve."""
+        after each explicit sub-step of the viscous operator (``viscous_operator``, built once
+        for the step) or before the implicit solve."""
         s, prm = self.scheme, self.params
         implicit = s.viscosity == "implicit"
 
@@ -414,11 +414,14 @@ class Simulation:
         if implicit:
             moving_wall.add_source(self.u, src, dt * prm.nu)
             return stage(dt, nsub)
+        fidx, ip, ind, a, d = self.viscous_operator()  # built once: positions stay put
+        groups = pressure.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
         h = dt / nsub
         for _ in range(nsub):
-            vres, _ = stage(h, 1)
+            pressure.explicit_viscous_substeps_at(groups, d, self.u, self.v, fidx, prm.nu, h, 1,
+                                                  self.fx, self.fy)
             moving_wall.add_source(self.u, src, h * prm.nu)
-        return vres, nsub
+        return 0.0, nsub
 
     def _raise_health(self, i, code, dt):
         if code == 0:

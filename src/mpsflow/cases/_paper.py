@@ -1,5 +1,7 @@
-"""What the paper's two plate flows share: the run checks of §4 (L and the periodic box)."""
+"""What the paper's two plate flows share: the run checks of §4 and their probe layers."""
 from __future__ import annotations
+
+import numpy as np
 
 from ..scheme import _in_range
 from .base import check_divides
@@ -14,13 +16,10 @@ def check_plate_run(params):
 
 
 def centre_layer(y_nom, L):
-    """Index of the layer nearest L/2."""
-    import numpy as np
-
+    """Index of the layer nearest L/2 (the channel's centreline)."""
     return int(np.argmin(np.abs(y_nom - L / 2.0)))
 
 
 def top_layer(y_nom, L):
-    import numpy as np
-
+    """Index of the top layer (the film's surface)."""
     return int(np.argmax(y_nom))

@@ -15,6 +15,7 @@ import xarray as xr
 from scipy.special import erfc
 
 from ..metrics import nrmse_pct
+from ._paper import centre_layer
 from .base import Case, Param, check_divides, plate_layout
 
 #: times (s) of the transient comparison: nu t / L^2 = 0.014 .. 0.14 at the default L, nu
@@ -136,7 +137,7 @@ CASE = Case(
     top_wall=True,
     run_length=lambda params: params.L,
     leff_doc="plate distance L (walls at y = 0 and y = L)",
-    probe=lambda y_nom, L: int(np.argmin(np.abs(y_nom - L / 2.0))),
+    probe=centre_layer,
     probe_name="centreline (layer nearest L/2)",
     steady_max=lambda U, nu, L: U,
     run_attrs=lambda params: {"U": CASE.option(params, "U")},
