@@ -269,6 +269,37 @@ def test_restore_in_process_is_bitwise(tmp_path):
     assert_same_run(sim.run(recorder=rec).to_dataset(sim), want)
 
 
+@pytest.mark.parametrize("case", ["couette", "resting_layer", "dam_break"])
+def test_restore_of_the_flows_beyond_the_paper_is_bitwise(case, tmp_path):
+    """A moving wall (couette), a case's own time series (resting_layer, dam_break) and a
+    flow without layer profiles (dam_break) come back from a checkpoint bitwise."""
+    from mpsflow.solver import Simulation
+
+    spacing = {"dam_break": 0.0073}.get(case, 0.001)
+    params = RunParams(case=case, spacing=spacing, t_end=0.02, output_interval=0.002,
+                       nu=1e-6 if case == "dam_break" else 1e-3)
+    scheme = Scheme(collision=case == "dam_break")
+    ref = Simulation(params, scheme)
+    want = ref.run().to_dataset(ref)
+
+    class Stop(Exception):
+        pass
+
+    out = tmp_path / "run.nc"
+    ck = checkpoint.Checkpointer(out, every_outputs=3)
+
+    def hook(sim, rec, k, n_out):
+        ck(sim, rec, k, n_out)
+        if k == 4:
+            raise Stop
+
+    with pytest.raises(Stop):
+        Simulation(params, scheme).run(checkpoint=hook)
+    sim = Simulation(params, scheme)
+    rec = checkpoint.restore(sim, checkpoint.find_resume(out, params, scheme))
+    assert_same_run(sim.run(recorder=rec).to_dataset(sim), want)
+
+
 def test_checkpointer_schedule_and_pruning(tmp_path):
     ck = checkpoint.Checkpointer(tmp_path / "run.nc", every_outputs=5)
     assert [k for k in range(1, 21) if ck.due(k, 20, 0.0)] == [5, 10, 15]  # never the last
