@@ -136,5 +136,9 @@ validation:
     t_end: 0.3               # s: T = t sqrt(2g/a) = 3.5, past the T <= 3 of the comparison
     output_interval: 0.005
     snapshot_interval: 0.1
-    scheme: {collision: true}     # Koshizuka's collision model (without it the paper scheme
-                                  # puts a particle through the bottom wall at t = 0.21 s, a/20)
+    # Koshizuka's collision model: without it the paper scheme puts a particle through the
+    # bottom wall at t = 0.21 s (a/20).  gradient pmin (the paper's) for the consistent preset
+    # too: with its corrected gradient a particle of the thin front goes through the bottom
+    # wall at t = 0.11 s (a/40) and 0.15 s (a/20), at a/20 also with source=pnd or
+    # wall_velocity=zero; with gradient=pmin and its other options the run goes through.
+    scheme: {collision: true, gradient: pmin}

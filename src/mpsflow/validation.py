@@ -17,6 +17,7 @@ import xarray as xr
 
 from . import io as _io
 from .cases import get
+from .scheme import PRESETS, Scheme
 
 VALIDATION_DIMS = ("preset", "spacing")
 #: dimensions of an analysis whose values become table columns (the rest: figures only)
@@ -35,6 +36,17 @@ def _own_dims(ds: xr.Dataset, case: str) -> xr.Dataset:
                               if d in (f"{case}_layer", f"{case}_particle")})
 
 
+def _over_preset(run, preset) -> str:
+    """The run's scheme options that differ from its preset's ('key=value ...', '' if none)."""
+    want = Scheme.from_dict(PRESETS[preset]).to_dict()
+    got = {k[len("scheme_"):]: v for k, v in run.attrs.items() if k.startswith("scheme_")}
+    diff = []
+    for k, v in sorted(want.items()):
+        if k in got and str(int(v) if isinstance(v, bool) else v) != str(got[k]):
+            diff.append(f"{k}={got[k]}")
+    return " ".join(diff)
+
+
 def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict | None = None
             ) -> xr.Dataset:
     """``entries``: (case, preset, spacing, run dataset).  Returns the stacked analyses of every
@@ -45,8 +57,8 @@ def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict 
         cell = by_case.setdefault(case, {})
         if key in cell:
             raise ValueError(f"duplicate run {case}, preset {preset}, spacing {spacing:g}")
-        cell[key] = _own_dims(get(case).analyse(run), case).expand_dims(
-            preset=[preset], spacing=[float(spacing)])
+        res = get(case).analyse(run).assign(scheme_over_preset=((), _over_preset(run, preset)))
+        cell[key] = _own_dims(res, case).expand_dims(preset=[preset], spacing=[float(spacing)])
     blocks = []
     for case, cells in by_case.items():
         presets = list(dict.fromkeys(k[0] for k in cells))
@@ -82,7 +94,8 @@ def table(ds: xr.Dataset, case: str) -> pd.DataFrame:
             for val in f[d].values:
                 label = f"t={val:g} s" if d == "t_transient" else f"{val}"
                 df[f"{v} {label}"] = f[v].sel({d: val}).transpose(*VALIDATION_DIMS).values.ravel()
-    df = df.dropna(how="all").reset_index()  # the spacings of the other flows
+    numeric = [c for c in df.columns if c != "scheme_over_preset"]
+    df = df.dropna(how="all", subset=numeric).reset_index()  # the spacings of other flows
     df["spacing"] = df["spacing"].map(lambda s: f"{s:g}")
     return df
 

@@ -123,6 +123,7 @@ def plot(f: xr.Dataset, path):
         ex.set(xlabel="t (s)", ylabel="error (% of U)", title=f"{pre}: nrmse against the series")
         ex.legend(fontsize=7)
     fig.suptitle("start-up Couette flow")
+    fig.tight_layout()
     return _save(fig, path)
 
 

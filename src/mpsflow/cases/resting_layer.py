@@ -89,12 +89,13 @@ def plot(f: xr.Dataset, path):
         axes[1].loglog(sp, 100 * one["p_error_rms"].values, mk + "-", label=pre)
         axes[2].plot(sp, one["surface_drift"].values * 1e3 / sp, mk + "-", label=pre)
     axes[0].set(xlabel="l0 (mm)", ylabel="spurious speed (m/s)", title="fluid speed over time")
-    axes[1].set(xlabel="l0 (mm)", ylabel="RMS of P - rho g (H - y) (% of rho g H)",
+    axes[1].set(xlabel="l0 (mm)", ylabel="RMS of P - P_hydrostatic (% of rho g H)",
                 title="pressure error (time mean)")
     axes[2].set(xlabel="l0 (mm)", ylabel="surface drift at t_end (l0)", title="surface height")
     for ax in axes:
         ax.legend(fontsize=7)
     fig.suptitle("resting layer")
+    fig.tight_layout()
     return _save(fig, path)
 
 
