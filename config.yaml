@@ -111,3 +111,34 @@ particles:
   times: [0.1, 0.5, 1.0, 2.0]    # snapshots drawn side by side
   rows: [1, 6]                   # fluid layers j (y = j l0) of the row-force history: next to the wall, centre
   force_window_start: 1.0        # the table averages the row force over t >= this (s)
+
+# The flows beyond the paper (docs/cases.md): `snakemake -j2 validation` -> results/validation.nc,
+# results/tables/validation_{case}.csv, results/figures/validation_{case}.png.  Not part of the
+# default target.  Each case's block: its own parameters and its t_end / output_interval.
+validation:
+  cases: [couette, resting_layer, dam_break]
+  presets: [paper, consistent]
+  spacings: [0.0002, 0.0005, 0.0008, 0.001]
+  couette:
+    U: 0.01                  # m/s, the top plate (gap: physics.L)
+    t_end: 0.5               # s; the slowest mode is below 1e-14 of U by then (steady)
+    output_interval: 0.001   # s; the transient comparison is at 0.002, 0.005, 0.01, 0.02 s
+  resting_layer:
+    H: 0.012                 # m, the layer's depth
+    t_end: 0.5
+    output_interval: 0.01
+  dam_break:                 # Koshizuka & Oka (1996): a = 0.146 m, a tank 4a wide
+    a: 0.146                 # m, column width (height 2a)
+    tank_width: 0.584
+    tank_height: 0.438
+    nu: 1.0e-6               # water (physics.nu is the paper's 1e-3)
+    spacings: [0.0073, 0.00365]   # a/20, a/40
+    t_end: 0.3               # s: T = t sqrt(2g/a) = 3.5, past the T <= 3 of the comparison
+    output_interval: 0.005
+    snapshot_interval: 0.1
+    # Koshizuka's collision model: without it the paper scheme puts a particle through the
+    # bottom wall at t = 0.21 s (a/20).  gradient pmin (the paper's) for the consistent preset
+    # too: with its corrected gradient a particle of the thin front goes through the bottom
+    # wall at t = 0.11 s (a/40) and 0.15 s (a/20), at a/20 also with source=pnd or
+    # wall_velocity=zero; with gradient=pmin and its other options the run goes through.
+    scheme: {collision: true, gradient: pmin}

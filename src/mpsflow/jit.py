@@ -55,9 +55,9 @@ PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
 #: The modules whose code or global constants compiled kernels can reach: those that define
 #: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the
 #: set from the sources and checks it against this one).
-NUMERIC_MODULES = ("boundaries", "cases", "compile_lock", "jit", "kernels", "linsolve",
-                   "neighbours", "operators", "ppe", "reference_operators", "scheme", "solver", "sparse",
-                   "stepper", "viscosity")
+NUMERIC_MODULES = ("boundaries", "compile_lock", "jit", "kernels", "linsolve", "moving_wall",
+                   "neighbours", "operators", "ppe", "reference_operators", "scheme", "solver",
+                   "sparse", "stepper", "viscosity")
 
 
 def numerics_fingerprint(root: str | Path | None = None,

@@ -22,8 +22,7 @@ import time as _time
 
 import numpy as np
 
-from . import boundaries, operators, ppe, sparse, stepper, viscosity
-from .cases import Layout, build
+from . import boundaries, moving_wall, operators, ppe, sparse, stepper, viscosity
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
@@ -112,13 +111,16 @@ class Simulation:
         self.lc = LatticeConstants(l0, s.re_factor)
         self.re = self.lc.re
         self.cutoff = self.re + s.skin * l0
-        lay: Layout = build(params)
+        from .cases import build  # the flow's layout (not numerics: no kernel reaches it)
+
+        lay = build(params)
         self.layout = lay
         self.Lx = lay.Lx
         self.x, self.y = lay.x.copy(), lay.y.copy()
         self.kind = lay.kind.copy()
         self.plane, self.normal = lay.plane.copy(), lay.normal.copy()
         self.ids = np.arange(self.x.size)
+        self._wall_u0 = lay.wall_u  # moving walls (by particle id), None: every wall at rest
         n = self.x.size
         self.u = np.zeros(n)
         self.v = np.zeros(n)
@@ -319,6 +321,8 @@ class Simulation:
         and ``stepper.correct``; with ``profile_phases``, ``_step_phased``."""
         if self.profile_phases:
             return self._step_phased(dt, nsub)
+        if self._wall_u0 is not None:  # a moving wall's source enters the viscous sub-steps
+            return self._step_phased(dt, nsub)
         T = self.timers
         t0 = _time.perf_counter()
         groups = self._groups(dt, nsub)
@@ -378,7 +382,7 @@ class Simulation:
         groups = self._groups(dt, nsub)
         P, N, G, L, O, S, W, V = groups
         t0 = _time.perf_counter()
-        vres, viters = viscosity.viscous_stage(P, N, G, L, O, S, self.surface, V)
+        vres, viters = self._viscous_stage(dt, nsub, P, N, G, L, O, S, V)
         pairs = stepper.provisional_pairs(P, N, G, O, S, W)
         t1 = _time.perf_counter()
         stepper.free_surface(P, L, O, W)
@@ -397,6 +401,29 @@ class Simulation:
         self.time += dt
         self.step_count += 1
         self._raise_health(bad, code, dt)
+
+    def _viscous_stage(self, dt, nsub, P, N, G, L, O, S, V):
+        """``viscosity.viscous_stage`` on the step's groups; with a moving wall
+        (``moving_wall``) its source is added after each explicit sub-step of the viscous
+        operator (``viscous_operator``, built once for the step) or before the implicit solve."""
+        prm = self.params
+        if self._wall_u0 is None:
+            return viscosity.viscous_stage(P, N, G, L, O, S, self.surface, V)
+        src = moving_wall.source_at(self.x, self.y, self.kind, self.plane, self.normal,
+                                    self.start, self.nbr, self.re, self.Lx, self.lap_coef,
+                                    self.lap_mode, self.wall_mode, self.l0, self.surface,
+                                    self._wall_u0[self.ids])
+        if self.scheme.viscosity == "implicit":
+            moving_wall.add_source(self.u, src, dt * prm.nu)
+            return viscosity.viscous_stage(P, N, G, L, O, S, self.surface, V)
+        fidx, ip, ind, a, d = self.viscous_operator()  # built once: positions stay put
+        groups = viscosity.width_groups(ind, a, ip[:-1], ip[1:] - ip[:-1])
+        h = dt / nsub
+        for _ in range(nsub):
+            viscosity.explicit_viscous_substeps_at(groups, d, self.u, self.v, fidx, prm.nu, h,
+                                                   1, self.fx, self.fy)
+            moving_wall.add_source(self.u, src, h * prm.nu)
+        return 0.0, nsub
 
     def _raise_health(self, i, code, dt):
         if code == stepper.HEALTHY:

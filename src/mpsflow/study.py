@@ -14,13 +14,15 @@ Sweeps (each a list of tuples):
 * ``ensemble_runs``: variant x case x angle x spacing x seed;
 * ``normal_gravity_runs``: the ablation runs the normal-gravity claims rest on;
 * ``scheme_study_runs``: a variant on the main grid with the main timing;
-* ``L_study_runs``: variant x L x case x angle x spacing.
+* ``L_study_runs``: variant x L x case x angle x spacing;
+* ``validation_runs``: case x preset x spacing, the flows beyond the paper (``validation``).
 """
 from __future__ import annotations
 
 import jsonschema
 
-from .scheme import ConfigError, RunParams, Scheme, check_compatible
+from . import cases
+from .scheme import PRESETS, ConfigError, RunParams, Scheme, check_compatible
 
 PHYSICS_KEYS = ("nu", "rho", "g", "L", "periodic_length", "normal_gravity_scale")
 TIMING_KEYS = ("t_end", "t_compare", "mean_window", "output_interval", "t_spinup")
@@ -134,6 +136,14 @@ def L_study_runs(cfg):
             for a in d["angles"] for s in d["spacings"]]
 
 
+def validation_runs(cfg):
+    """(case, preset, spacing) of every run of the validation target (a case's block may give
+    its own ``spacings``)."""
+    v = cfg["validation"]
+    return [(c, p, s) for c in v["cases"] for p in v["presets"]
+            for s in (v.get(c) or {}).get("spacings", v["spacings"])]
+
+
 # ---- per-run options ----------------------------------------------------------------------------
 def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
     """The RunParams options of one run: only what that run depends on (``timing``: its
@@ -144,6 +154,120 @@ def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
                 t_end=tm["t_end"], output_interval=tm["output_interval"])
     opts.update(extra or {})
     return opts
+
+
+VALIDATION_TIMING = ("t_end", "output_interval")
+#: keys of a validation case block that are not the case's parameters
+VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval", "scheme")
+#: RunParams options a validation case block may set over ``physics`` (e.g. the dam break's nu)
+VALIDATION_RUN_KEYS = ("nu", "rho", "g")
+
+
+def validation_block(cfg, case) -> tuple[dict, dict, dict]:
+    """(timing, case parameters, run options over physics) of ``validation.{case}``, the
+    case's default timing filled in (``snapshot_interval``, ``spacings`` left out)."""
+    block = dict(cfg["validation"].get(case) or {})
+    flow = cases.get(case)
+    timing = {k: block.pop(k, flow.defaults[k]) for k in VALIDATION_TIMING}
+    for k in VALIDATION_KEYS:
+        block.pop(k, None)
+    run = {k: block.pop(k) for k in VALIDATION_RUN_KEYS if k in block}
+    return timing, block, run
+
+
+def validation_options(cfg, case, spacing) -> dict:
+    """The RunParams options of one validation run (physics, the case's block)."""
+    timing, own, run = validation_block(cfg, case)
+    opts = {k: cfg["physics"][k] for k in PHYSICS_KEYS if k != "normal_gravity_scale"}
+    opts.update(run)
+    opts.update(case=case, spacing=float(spacing), **timing)
+    if own:
+        opts["case_options"] = own
+    return opts
+
+
+def validation_scheme(cfg, case, preset) -> dict:
+    """The Scheme options of a validation run: the preset, ``scheme``, then the case block's
+    ``scheme`` (e.g. the dam break's collision model)."""
+    own = (cfg["validation"].get(case) or {}).get("scheme", {})
+    return {**PRESETS[preset], **cfg["scheme"], **own}
+
+
+def validation_snapshot_interval(cfg, case):
+    """``validation.{case}.snapshot_interval`` (s) or None: the runs keep no snapshots."""
+    return (cfg["validation"].get(case) or {}).get("snapshot_interval")
+
+
+def validation_problems(cfg) -> list[str]:
+    """The validation block: known flows, each case's own keys and values (``Case``), every
+    run buildable (before any job)."""
+    v = cfg["validation"]
+    out = []
+    allowed = list(cases.validation_names())
+    for key in ["cases"] + [k for k in v if k not in ("cases", "presets", "spacings")]:
+        names = v["cases"] if key == "cases" else [key]
+        for name in names:
+            if name not in allowed:
+                where = "validation.cases" if key == "cases" else f"validation.{key}"
+                out.append(f"config key '{where}': {name!r} is not a validation flow; choose "
+                           f"one of {allowed}")
+    if out:
+        return out
+    for case in v["cases"]:
+        timing, own, _ = validation_block(cfg, case)
+        flow = cases.get(case)
+        try:
+            flow.check_options(own)
+        except ConfigError as err:
+            allowed = sorted(flow.parameter_names() + list(VALIDATION_KEYS)
+                             + list(VALIDATION_RUN_KEYS))
+            out.append(f"config key 'validation.{case}': {err} (the block's keys: {allowed})")
+            continue
+        own_scheme = (v.get(case) or {}).get("scheme", {})
+        if not isinstance(own_scheme, dict):
+            out.append(f"config key 'validation.{case}.scheme': {own_scheme!r} must be a "
+                       f"mapping of Scheme options")
+            continue
+        try:
+            Scheme.from_dict({**cfg["scheme"], **own_scheme})
+        except ConfigError as err:
+            out.append(f"config key 'validation.{case}.scheme': {err}")
+            continue
+        spacings = (v.get(case) or {}).get("spacings", v["spacings"])
+        if not isinstance(spacings, list) or not spacings:
+            out.append(f"config key 'validation.{case}.spacings': {spacings!r} must be a "
+                       f"non-empty list of spacings (m)")
+            continue
+        for nm in VALIDATION_TIMING:
+            if not (isinstance(timing[nm], (int, float)) and timing[nm] > 0):
+                out.append(f"config key 'validation.{case}.{nm}': {timing[nm]!r} must be a "
+                           f"number > 0")
+        if out:
+            continue
+        out += timing_problems({**timing, "t_compare": timing["t_end"], "mean_window": 0.0},
+                               f"validation.{case}")
+        snap = validation_snapshot_interval(cfg, case)
+        if snap is not None:
+            from .snapshots import check_interval
+
+            try:
+                check_interval(snap, timing["output_interval"], timing["t_end"])
+            except ValueError as err:
+                out.append(f"config key 'validation.{case}.snapshot_interval': {err}")
+        for preset in v["presets"]:
+            for spacing in spacings:
+                try:
+                    params = RunParams.from_dict(validation_options(cfg, case, spacing))
+                    check_compatible(params, Scheme.from_dict(
+                        validation_scheme(cfg, case, preset)))
+                except ConfigError as err:
+                    key = {"spacing": f"validation.{case}.spacings" if "spacings" in
+                           (v.get(case) or {}) else "validation.spacings"}.get(
+                        err.key, f"validation.{case}")
+                    if err.key in PHYSICS_KEYS:
+                        key = f"physics.{err.key}"
+                    out.append(f"config key '{key}': {err}")
+    return list(dict.fromkeys(out))
 
 
 def scheme_options(cfg, variant=None, block="ablation", extra=None) -> dict:
@@ -308,7 +432,10 @@ def _particles_problems(cfg):
             problems.append(f"config key 'particles.times': {t} is not a snapshot time (a "
                             f"multiple of particles.snapshot_interval={dt} up to t_end="
                             f"{p['t_end']})")
-    n_layers = round(cfg["physics"]["L"] / p["spacing"]) - (p["case"] == "poiseuille")
+    from . import cases
+
+    top_wall = cases.get(p["case"]).top_wall
+    n_layers = round(cfg["physics"]["L"] / p["spacing"]) - int(top_wall)
     for row in p["rows"]:
         if not 1 <= row <= n_layers:
             problems.append(f"config key 'particles.rows': {row} is not a fluid layer (1 .. "
@@ -334,4 +461,6 @@ def config_problems(cfg) -> list[str]:
     if not problems:  # the runs are built only from options that passed the checks above
         problems += _run_problems(cfg)
     problems += _particles_problems(cfg)
+    if "validation" in cfg:
+        problems += validation_problems(cfg)
     return list(dict.fromkeys(problems))
