@@ -7,7 +7,8 @@ slurm-wlm 22.05, no accounting, no slurmdbd), runs the quick config once locally
 * every simulation was a SLURM job (the plugin's submission lines, and slurmctld's own record of
   each job: COMPLETED, exit 0, in the run's working directory, with its log file), and
 * every netCDF output of the SLURM run is byte-identical, variable by variable, to the local
-  run's (except ``wall_time_s``, a measured time, and ``run_git_commit``, provenance);
+  run's (except the measured times ``wall_time_s``, ``first_step_s``, ``particle_steps_per_s``
+  and the provenance ``run_git_commit``, ``run_host``);
 
 and that a simulation that fails inside its SLURM job makes snakemake exit non-zero naming the
 rule.  The cluster is stopped by PID and /etc/slurm restored whatever happens.
@@ -41,7 +42,8 @@ MARKER = "# written by mpsflow tests/integration/slurm/start.sh, state dir: "
 
 # Not results of the model: a measured time, and the provenance of the source tree (which gains
 # "-dirty" if a tracked file is edited between the two runs).  Everything else must be identical.
-NOT_COMPARED = {"wall_time_s", "run_git_commit"}
+NOT_COMPARED = {"wall_time_s", "first_step_s", "particle_steps_per_s", "run_git_commit",
+                "run_host"}
 
 # Poll fast on the test cluster (the profile's 40 s suits a real cluster): the plugin checks
 # INIT seconds after a submission, then waits 10 s longer after each poll that finds nothing
