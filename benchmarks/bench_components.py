@@ -79,13 +79,13 @@ def main():
         figures[name] = best / n * 1e9
         print(f"{name:34s} {figures[name]:8.1f} ns per particle", flush=True)
 
-    groups = s._groups(dt, nsub)
-    P, N, G, L, O, S, W, V = groups
+    step_groups = s._groups(dt, nsub)  # the step kernels' argument groups (stepper.py)
+    P, N, G, L, O, S, W, V = step_groups
     out, figures = {}, {}
     ref.time()
 
     def predict():
-        out["p"] = stepper.predict(*groups)
+        out["p"] = stepper.predict(*step_groups)
 
     print(f"paper case at {a.angle:g} deg, {n} particles, {nsub} viscous sub-steps, "
           f"after {a.warmup} steps")
