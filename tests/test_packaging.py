@@ -2,8 +2,7 @@
 
 A fresh machine gets only what `pyproject.toml` declares (README: `pip install -e '.[test]'`).
 A module imported by the package, the workflow or the benchmarks but installed by hand on a
-developer's machine passes every test there and fails on the next fresh one (pyamg did: it was
-imported by `linsolve` but not declared until session 12).
+developer's machine passes every test there and fails on the next fresh one.
 """
 from __future__ import annotations
 
