@@ -18,7 +18,8 @@ other work, clock changes) the reference kernel, timed between the benchmark's b
 shares.
 
 ``record`` writes the figures with host and commit to ``benchmarks/results.csv``: one row per
-host, commit, benchmark, case and figure; a rerun on the same host and commit replaces its rows.
+host, commit, benchmark, case and figure; a rerun on the same host and commit keeps, figure by
+figure, the lower cost in pair passes (other load only ever slows a run down).
 """
 from __future__ import annotations
 
@@ -111,8 +112,8 @@ def codegen_label():
 
 def record(rows, benchmark, commit, host):
     """Put ``rows`` (dicts with case, figure, ns_per_particle, pair_pass_ns) into
-    ``results.csv`` for this host and commit (``mpsflow.io.git_commit``, shortened), replacing
-    the rows they repeat."""
+    ``results.csv`` for this host and commit (``mpsflow.io.git_commit``, shortened); where a
+    row repeats one there, the lower cost stays."""
     from mpsflow.io import write_text_atomic
 
     date = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
@@ -122,14 +123,17 @@ def record(rows, benchmark, commit, host):
             "ns_per_particle": f"{r['ns_per_particle']:.1f}",
             "pair_pass_ns": f"{r['pair_pass_ns']:.2f}",
             "pair_passes": f"{r['ns_per_particle'] / r['pair_pass_ns']:.2f}"} for r in rows]
-    keys = {tuple(r[k] for k in KEY) for r in new}
-    old = []
+    rows = {}
     if RESULTS.exists():
         with open(RESULTS, newline="") as fh:
-            old = [r for r in csv.DictReader(fh) if tuple(r[k] for k in KEY) not in keys]
+            rows = {tuple(r[k] for k in KEY): r for r in csv.DictReader(fh)}
+    for r in new:  # a repeat keeps the lower cost: other load only ever slows a run down
+        k = tuple(r[c] for c in KEY)
+        if k not in rows or float(r["pair_passes"]) < float(rows[k]["pair_passes"]):
+            rows[k] = r
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
     writer.writeheader()
-    writer.writerows(old + new)
+    writer.writerows(rows.values())
     write_text_atomic(buf.getvalue(), RESULTS)
     return RESULTS
