@@ -19,7 +19,8 @@ shares.
 
 ``record`` writes the figures with host and commit to ``benchmarks/results.csv``: one row per
 host, commit, benchmark, case and figure; a rerun on the same host and commit keeps, figure by
-figure, the lower cost in pair passes (other load only ever slows a run down).
+figure, the row of the lower cost in ns (other load only ever slows a run down), with the
+reference timed in that run.
 """
 from __future__ import annotations
 
@@ -129,7 +130,7 @@ def record(rows, benchmark, commit, host):
             rows = {tuple(r[k] for k in KEY): r for r in csv.DictReader(fh)}
     for r in new:  # a repeat keeps the lower cost: other load only ever slows a run down
         k = tuple(r[c] for c in KEY)
-        if k not in rows or float(r["pair_passes"]) < float(rows[k]["pair_passes"]):
+        if k not in rows or float(r["ns_per_particle"]) < float(rows[k]["ns_per_particle"]):
             rows[k] = r
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
