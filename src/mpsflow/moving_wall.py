@@ -52,7 +52,7 @@ def source_at(x, y, kind, plane, normal, start, nbr, re, Lx, lap_coef, lap_mode,
     """``wall_source`` at the current positions with the viscous term's Laplacian."""
     pairs = operators.active_pairs(x, y, kind, start, nbr, re, Lx)
     c = operators.laplacian_weights(pairs, kind, surface, re, lap_coef, lap_mode, l0, True)
-    ps, pe, pj = pairs[0], pairs[1], pairs[2]
+    ps, pe, pj, dx, dy, r, w, f = pairs
     return wall_source(ps, pe, pj, c, y, kind, plane, normal, wall_u, wall_mode, l0)
 
 
