@@ -213,8 +213,8 @@ def main():
         best = {}
         for r in (rows if src == SRC else others):
             k = (r["case"], r["angle"], r["particles"])
-            if (k not in best or r["pair_passes_per_particle_step"]
-                    < best[k]["pair_passes_per_particle_step"]):
+            if (k not in best or r["cpu_ns_per_particle_step"]
+                    < best[k]["cpu_ns_per_particle_step"]):
                 best[k] = r
         recs = []
         for (case, angle, n), r in sorted(best.items()):
