@@ -15,15 +15,16 @@ def test_the_systems_own_outputs_do_not_make_the_checkout_dirty(tmp_path):
     (tmp_path / "src").mkdir()
     (tmp_path / "docs" / "results").mkdir(parents=True)
     (tmp_path / "benchmarks").mkdir()
-    for rel in ("src/a.py", "docs/results/t.csv", "benchmarks/results.csv"):
+    own = ("docs/results/t.csv", "benchmarks/results.csv", "benchmarks/ppe_iterations.csv")
+    for rel in ("src/a.py", *own):
         (tmp_path / rel).write_text("1\n")
     git("init", "-q")
     git("add", ".")
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
     clean = git_commit(tmp_path / "src")
     assert len(clean) == 40 and not clean.endswith("-dirty")
-    (tmp_path / "docs/results/t.csv").write_text("2\n")
-    (tmp_path / "benchmarks/results.csv").write_text("2\n")
+    for rel in own:
+        (tmp_path / rel).write_text("2\n")
     assert git_commit(tmp_path / "src") == clean
     (tmp_path / "src/a.py").write_text("2\n")
     assert git_commit(tmp_path / "src") == clean + "-dirty"

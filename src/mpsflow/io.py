@@ -15,7 +15,7 @@ from . import __version__
 
 
 #: Files the system itself writes into the checkout; their changes do not make it "-dirty".
-_OWN_OUTPUTS = ("docs/results", "benchmarks/results.csv")
+_OWN_OUTPUTS = ("docs/results", "benchmarks/results.csv", "benchmarks/ppe_iterations.csv")
 
 
 def git_commit(path: str | os.PathLike | None = None) -> str:

@@ -1,0 +1,326 @@
+"""What sets the PPE solve's iteration count: its start, its hierarchy's age, and its cycle.
+
+Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup`` steps, then
+records the PPE systems of the next ``--steps`` steps (matrix, source, the production start and
+the pressures of the last steps), and solves each again to the production tolerance
+(||r|| <= ppe_rtol ||b||):
+
+- *start*: the production hierarchy from other starts: the last pressure, its linear, quadratic
+  (production) and cubic extrapolation in time, and the Galerkin projection of the system onto
+  the span of the last k pressures (the start of least A-norm error there; it costs k matrix
+  products more per step);
+- *hierarchy*: the production start with a hierarchy set up afresh on that step's matrix, against
+  the kept one the production solve used;
+- *cycle*: on every ``--every``-th system, CG preconditioned by pyamg's own cycles built on that
+  matrix: the production V(1,1) with forward / backward Gauss-Seidel and its Ruge-Stueben setup,
+  and V(2,2), W and F cycles, SOR, a coarser strength threshold and smoothed aggregation.  Their
+  cost is counted in *fine-matrix passes* per solve: iterations x (the cycle's entries, every
+  level's matrix times its sweeps and residual, the transfers and the dense coarsest solve, over
+  the fine matrix's entries, + 1 for CG's product), which is what the solve's time follows on
+  every host (its kernels are throughput-bound row sums).
+
+Prints one table per angle; the figures go to ``benchmarks/ppe_iterations.csv`` (in git: one row
+per host, commit, angle and variant; a rerun on the same host and commit replaces its rows), the
+full record to ``benchmarks/out/ppe_iterations_<angle>.json``.
+
+    python benchmarks/bench_ppe_iterations.py                  # 5 and 15 deg
+    python benchmarks/bench_ppe_iterations.py --angle 2 --steps 100
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+from pathlib import Path
+
+OUT = Path(__file__).resolve().parent / "out"
+TABLE = Path(__file__).resolve().parent / "ppe_iterations.csv"
+COLUMNS = ("host", "commit", "date", "angle", "compared", "variant", "iterations",
+           "start_relative_residual", "extra_products", "passes_per_cycle", "passes_per_solve")
+
+
+def _record(sim, steps, history):
+    """The PPE systems of the next ``steps`` steps of ``sim``, each solved again as it comes
+    (while the production hierarchy is the one that solved it): from the starts of ``_starts``
+    (once ``history`` past pressures are at hand) and with a hierarchy set up on its matrix."""
+    import numpy as np
+
+    from mpsflow import linsolve, ppe
+    from mpsflow.sparse import ell_to_csr
+
+    rtol, maxiter = sim.scheme.ppe_rtol, sim.scheme.ppe_maxiter
+    systems = []
+    past = []  # pressures by particle id, newest first
+    solve = sim._solve_ppe
+
+    def recording(row, nrow, cols, vals, counts, rhs):
+        start = ppe.guess_rows(sim.p, sim._h1.copy(), sim._h2.copy(), sim._guess_order_now(),
+                               row, nrow)
+        it, res, sol = solve(row, nrow, cols, vals, counts, rhs)
+        if len(past) < history:
+            return it, res, sol
+        key = ppe.row_keys(row, nrow, sim.ids)
+        s = dict(cols=cols.copy(), vals=vals.copy(), counts=counts.copy(), b=rhs.copy(),
+                 start=start, iterations=it, starts={})
+        h = sim._amg.hierarchies[0]
+        bnorm = np.linalg.norm(rhs)
+        for name, x0 in _starts(s, [q[key] for q in past]).items():
+            its, _ = h.run(cols, vals, rhs, x0.copy(), rtol, maxiter)
+            s["starts"][name] = (its, float(np.linalg.norm(rhs - _product(s, x0)) / bnorm))
+        s["kept"] = h.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
+        new = linsolve._Hierarchy(key, *ell_to_csr(cols, vals, counts), "rs", 100)
+        s["fresh"] = new.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
+        systems.append(s)
+        return it, res, sol
+
+    sim._solve_ppe = recording
+    try:
+        while len(systems) < steps:
+            sim.step(*sim._bench_dt)
+            by_id = np.zeros(sim.ids.size)
+            by_id[sim.ids] = sim.p
+            past.insert(0, by_id)
+            del past[history:]
+    finally:
+        sim._solve_ppe = solve
+    return systems
+
+
+def _galerkin(cols, vals, b, X):
+    """argmin over x in span(X) of ||x - A^-1 b||_A: X c with (X^T A X) c = X^T b."""
+    import numpy as np
+
+    from mpsflow.sparse import ell_product_exact
+
+    AX = np.empty_like(X)
+    for j in range(X.shape[1]):
+        ell_product_exact(cols, vals, np.ascontiguousarray(X[:, j]), AX[:, j])
+    G, f = X.T @ AX, X.T @ b
+    d = np.sqrt(np.diag(G))
+    d[d == 0.0] = 1.0
+    c = np.linalg.lstsq(G / np.outer(d, d), f / d, rcond=1e-13)[0] / d
+    return X @ c
+
+
+def _starts(s, h):
+    """The starts compared (name -> vector), from the past pressures ``h`` of the system's rows
+    (newest first)."""
+    out = {"last pressure": h[0], "linear": 2 * h[0] - h[1],
+           "quadratic (production)": 3 * h[0] - 3 * h[1] + h[2],
+           "cubic": 4 * h[0] - 6 * h[1] + 4 * h[2] - h[3]}
+    import numpy as np
+
+    for k in (3, 4, 8):
+        out[f"Galerkin, last {k}"] = _galerkin(s["cols"], s["vals"], s["b"],
+                                               np.column_stack(h[:k]))
+    return out
+
+
+def _pcg_count(A, b, x, M, rtol, maxiter=500):
+    """Iterations of CG preconditioned by M (a callable) to ||r|| <= rtol ||b||."""
+    import numpy as np
+
+    bnorm = np.linalg.norm(b)
+    r = b - A @ x
+    if np.linalg.norm(r) <= rtol * bnorm:
+        return 0
+    z = M(r)
+    p, rz = z.copy(), r @ z
+    for it in range(1, maxiter + 1):
+        q = A @ p
+        alpha = rz / (p @ q)
+        x += alpha * p
+        r -= alpha * q
+        if np.linalg.norm(r) <= rtol * bnorm:
+            return it
+        z = M(r)
+        rz_new = r @ z
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return maxiter
+
+
+#: pyamg cycles compared: name -> (setup keywords, smoother, sweeps per side, cycle)
+CYCLES = {
+    "V(1,1) RS (production)": (dict(theta=0.1, second_pass=True), ("gs", 1.0), 1, "V"),
+    "V(2,2)": (dict(theta=0.1, second_pass=True), ("gs", 1.0), 2, "V"),
+    "W(1,1)": (dict(theta=0.1, second_pass=True), ("gs", 1.0), 1, "W"),
+    "F(1,1)": (dict(theta=0.1, second_pass=True), ("gs", 1.0), 1, "F"),
+    "V(1,1) SOR 1.2": (dict(theta=0.1, second_pass=True), ("sor", 1.2), 1, "V"),
+    "V(1,1) theta 0.25": (dict(theta=0.25, second_pass=True), ("gs", 1.0), 1, "V"),
+    "V(1,1) theta 0.25, one pass": (dict(theta=0.25, second_pass=False), ("gs", 1.0), 1, "V"),
+    "V(1,1) smoothed aggregation": (None, ("gs", 1.0), 1, "V"),
+}
+
+
+def _cycle_cost(ml, sweeps, cycle):
+    """Entries touched by one cycle of ``ml`` over the fine matrix's entries."""
+    visits = {"V": lambda l: 1, "W": lambda l: 2 ** l, "F": lambda l: l + 1}[cycle]
+    work = 0.0
+    for l, level in enumerate(ml.levels[:-1]):
+        work += visits(l) * (level.A.nnz * (2 * sweeps + 1) + 2 * level.P.nnz)
+    work += visits(len(ml.levels) - 1) * ml.levels[-1].A.shape[0] ** 2
+    return work / ml.levels[0].A.nnz
+
+
+def _cycles(systems, rtol):
+    import numpy as np
+    import pyamg
+    import scipy.sparse as sp
+
+    from mpsflow.sparse import ell_to_csr
+
+    out = {}
+    for name, (setup, (smoother, omega), sweeps, cycle) in CYCLES.items():
+        if smoother == "gs":
+            pre = ("gauss_seidel", {"sweep": "forward", "iterations": sweeps})
+            post = ("gauss_seidel", {"sweep": "backward", "iterations": sweeps})
+        else:
+            pre = ("sor", {"omega": omega, "sweep": "forward", "iterations": sweeps})
+            post = ("sor", {"omega": omega, "sweep": "backward", "iterations": sweeps})
+        its, costs = [], []
+        for s in systems:
+            ip, ind, dat = ell_to_csr(s["cols"], s["vals"], s["counts"])
+            A = sp.csr_matrix((dat, ind, ip), shape=(ip.size - 1,) * 2)
+            A.sort_indices()
+            if setup is None:
+                ml = pyamg.smoothed_aggregation_solver(A, max_coarse=100, presmoother=pre,
+                                                       postsmoother=post, keep=False)
+            else:
+                ml = pyamg.ruge_stuben_solver(
+                    A, max_coarse=100, strength=("classical", {"theta": setup["theta"]}),
+                    CF=("RS", {"second_pass": setup["second_pass"]}), presmoother=pre,
+                    postsmoother=post, keep=False)
+            its.append(_pcg_count(A, s["b"], s["start"].copy(),
+                                  ml.aspreconditioner(cycle=cycle), rtol))
+            costs.append(_cycle_cost(ml, sweeps, cycle))
+        it, cost = float(np.mean(its)), float(np.mean(costs))
+        out[name] = dict(iterations=it, cycle_passes=cost, solve_passes=it * (cost + 1.0),
+                         levels=len(ml.levels), operator_complexity=ml.operator_complexity())
+    return out
+
+
+def one(angle, warmup, steps, every):
+    import numpy as np
+
+    from mpsflow.scheme import RunParams, Scheme
+    from mpsflow.solver import Simulation
+
+    prm = RunParams(case="poiseuille", angle=angle, spacing=0.0002, periodic_length=0.012,
+                    t_end=1.0, output_interval=0.01)
+    sim = Simulation(prm, Scheme.from_dict({}))
+    dt, _, nsub = sim.choose_dt(0.01)
+    sim._bench_dt = (dt, nsub)
+    for _ in range(warmup):
+        sim.step(dt, nsub)
+    systems = _record(sim, steps, 8)
+    starts = {k: [s["starts"][k] for s in systems] for k in systems[0]["starts"]}
+    return dict(
+        angle=angle, steps=len(systems), rows=int(np.mean([s["b"].size for s in systems])),
+        production_iterations=float(np.mean([s["iterations"] for s in systems])),
+        starts={k: dict(iterations=float(np.mean([v[0] for v in vs])),
+                        start_relative_residual_median=float(np.median([v[1] for v in vs])))
+                for k, vs in starts.items()},
+        hierarchy=dict(kept=float(np.mean([s["kept"] for s in systems])),
+                       fresh_each_step=float(np.mean([s["fresh"] for s in systems]))),
+        cycles=_cycles(systems[::every], sim.scheme.ppe_rtol),
+    )
+
+
+def _product(s, x):
+    import numpy as np
+
+    from mpsflow.sparse import ell_product_exact
+
+    q = np.empty(x.size)
+    ell_product_exact(s["cols"], s["vals"], x, q)
+    return q
+
+
+def _table_rows(r):
+    """The rows of ``ppe_iterations.csv`` for one angle's result ``r``."""
+    base = dict(host=r["host"], commit=r["commit"], date=r["date"], angle=f"{r['angle']:g}")
+    rows = []
+    for k, v in r["starts"].items():
+        extra = int(k.split()[-1]) if k.startswith("Galerkin") else 0
+        rows.append(dict(base, compared="start", variant=k,
+                         iterations=f"{v['iterations']:.2f}",
+                         start_relative_residual=f"{v['start_relative_residual_median']:.3g}",
+                         extra_products=str(extra)))
+    for k, key in (("kept (production)", "kept"), ("set up on every step", "fresh_each_step")):
+        rows.append(dict(base, compared="hierarchy", variant=k,
+                         iterations=f"{r['hierarchy'][key]:.2f}"))
+    for k, v in r["cycles"].items():
+        rows.append(dict(base, compared="cycle", variant=k, iterations=f"{v['iterations']:.2f}",
+                         passes_per_cycle=f"{v['cycle_passes']:.2f}",
+                         passes_per_solve=f"{v['solve_passes']:.1f}"))
+    return rows
+
+
+def _write_table(new):
+    """Merge ``new`` rows into ``ppe_iterations.csv``: they replace the rows of their host,
+    commit and angle."""
+    import csv
+    import io
+
+    from mpsflow.io import write_text_atomic
+
+    keys = {(r["host"], r["commit"], r["angle"]) for r in new}
+    rows = []
+    if TABLE.exists():
+        with open(TABLE, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh)
+                    if (r["host"], r["commit"], r["angle"]) not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n", restval="")
+    w.writeheader()
+    w.writerows(rows + new)
+    write_text_atomic(buf.getvalue(), TABLE)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--angle", type=float, action="append",
+                    help="inclination in degrees (repeat; default 5 and 15)")
+    ap.add_argument("--warmup", type=int, default=1000)
+    ap.add_argument("--steps", type=int, default=300, help="systems recorded per angle")
+    ap.add_argument("--every", type=int, default=10,
+                    help="the cycle comparison takes every EVERY-th system")
+    a = ap.parse_args()
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from mpsflow.io import git_commit, host_description
+
+    host = host_description()
+    print(f"host: {host}")
+    OUT.mkdir(exist_ok=True)
+    for angle in a.angle or [5.0, 15.0]:
+        r = one(angle, a.warmup, a.steps, a.every)
+        commit = git_commit()
+        r.update(host=host, commit=commit[:12] + ("-dirty" if commit.endswith("-dirty") else ""),
+                 date=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+        print(f"\n0.2 mm channel, {angle:g} deg: {r['steps']} PPE systems of {r['rows']} rows "
+              f"after {a.warmup} steps; production {r['production_iterations']:.2f} iterations")
+        print(f"{'start (production hierarchy)':34} {'iterations':>10} {'start residual':>15} "
+              f"{'+ products':>11}")
+        for k, v in r["starts"].items():
+            extra = int(k.split()[-1]) if k.startswith("Galerkin") else 0
+            print(f"{k:34} {v['iterations']:10.2f} {v['start_relative_residual_median']:15.2e} "
+                  f"{extra:11d}")
+        h = r["hierarchy"]
+        print(f"{'hierarchy kept (production)':34} {h['kept']:10.2f}")
+        print(f"{'hierarchy set up on every step':34} {h['fresh_each_step']:10.2f}")
+        print(f"{'cycle (pyamg, every %d-th system)' % a.every:34} {'iterations':>10} "
+              f"{'passes/cycle':>13} {'passes/solve':>13} {'levels':>7}")
+        for k, v in r["cycles"].items():
+            print(f"{k:34} {v['iterations']:10.2f} {v['cycle_passes']:13.2f} "
+                  f"{v['solve_passes']:13.1f} {v['levels']:7d}")
+        path = OUT / f"ppe_iterations_{angle:g}.json"
+        path.write_text(json.dumps(r, indent=1))
+        _write_table(_table_rows(r))
+        print(f"written {path} and {TABLE}")
+
+
+if __name__ == "__main__":
+    main()
