@@ -6,9 +6,11 @@ the pressures of the last steps), and solves each again to the production tolera
 (||r|| <= ppe_rtol ||b||):
 
 - *start*: the production hierarchy from other starts: the last pressure, its linear, quadratic
-  (production) and cubic extrapolation in time, and the Galerkin projection of the system onto
-  the span of the last k pressures (the start of least A-norm error there; it costs k matrix
-  products more per step);
+  and cubic extrapolation in time, the quadratic one moved by its projection onto the
+  corrections of the last k solves (``mpsflow.projection``; the production start is k =
+  ``Scheme.ppe_projection``, 4, and the benchmark checks it reproduces it), and the
+  Galerkin projection of the system onto the span of the last k pressures (the start of least
+  A-norm error there; it costs k matrix products more per step);
 - *hierarchy*: the production start with a hierarchy set up afresh on that step's matrix, against
   the kept one the production solve used;
 - *cycle*: on every ``--every``-th system, CG preconditioned by pyamg's own cycles built on that
@@ -43,48 +45,78 @@ COLUMNS = ("host", "commit", "date", "angle", "compared", "variant", "iterations
 def _record(sim, steps, history):
     """The PPE systems of the next ``steps`` steps of ``sim``, each solved again as it comes
     (while the production hierarchy is the one that solved it): from the starts of ``_starts``
-    (once ``history`` past pressures are at hand) and with a hierarchy set up on its matrix."""
+    (once ``history`` past pressures and corrections are at hand) and with a hierarchy set up
+    on its matrix.  The corrections are kept here by particle id, ``history`` deep, as the
+    solver keeps its own (``projection.push_correction``)."""
     import numpy as np
 
-    from mpsflow import linsolve, ppe
+    from mpsflow import linsolve, ppe, projection
     from mpsflow.sparse import ell_to_csr
 
     rtol, maxiter = sim.scheme.ppe_rtol, sim.scheme.ppe_maxiter
+    n = sim.ids.size
     systems = []
     past = []  # pressures by particle id, newest first
+    dhist, rhist = np.zeros((n, history)), np.zeros((n, history))  # by particle id
+    state = np.zeros(2, dtype=np.int64)
     solve = sim._solve_ppe
 
     def recording(row, nrow, cols, vals, counts, rhs):
-        start = ppe.guess_rows(sim.p, sim._h1.copy(), sim._h2.copy(), sim._guess_order_now(),
-                               row, nrow)
+        quad = ppe.guess_rows(sim.p, sim._h1.copy(), sim._h2.copy(), sim._guess_order_now(),
+                              row, nrow)
+        start = quad.copy()  # the production start, as _solve_ppe makes it
+        projection.project_start(start, cols, vals, rhs, row, sim._dhist.copy(),
+                                 sim._rhist.copy(), sim._proj_state.copy())
         it, res, sol = solve(row, nrow, cols, vals, counts, rhs)
-        if len(past) < history:
-            return it, res, sol
-        key = ppe.row_keys(row, nrow, sim.ids)
-        s = dict(cols=cols.copy(), vals=vals.copy(), counts=counts.copy(), b=rhs.copy(),
-                 start=start, iterations=it, starts={})
-        h = sim._amg.hierarchies[0]
-        bnorm = np.linalg.norm(rhs)
-        for name, x0 in _starts(s, [q[key] for q in past]).items():
-            its, _ = h.run(cols, vals, rhs, x0.copy(), rtol, maxiter)
-            s["starts"][name] = (its, float(np.linalg.norm(rhs - _product(s, x0)) / bnorm))
-        s["kept"] = h.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
-        new = linsolve._Hierarchy(key, *ell_to_csr(cols, vals, counts), "rs", 100)
-        s["fresh"] = new.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
-        systems.append(s)
+        by_id = np.full(n, -1, dtype=np.int64)
+        by_id[sim.ids] = row
+        if len(past) >= history and state[0] == history:
+            key = ppe.row_keys(row, nrow, sim.ids)
+            s = dict(cols=cols.copy(), vals=vals.copy(), counts=counts.copy(), b=rhs.copy(),
+                     start=start, iterations=it, starts={})
+            h = sim._amg.hierarchies[0]
+            bnorm = np.linalg.norm(rhs)
+            starts = _starts(s, [q[key] for q in past])
+            for k in (1, 2, 4, 8):
+                x = quad.copy()
+                projection.project_start(x, cols, vals, rhs, by_id, _newest(dhist, state, k),
+                                         _newest(rhist, state, k), np.array([k, 0]))
+                starts[f"quadratic + projection, last {k}"] = x
+            mine = starts["quadratic + projection, last 4"]  # summed in id order, not the solver's
+            s["production_start_reproduced"] = bool(
+                np.abs(mine - start).max() <= 1e-10 * np.abs(start).max())
+            for name, x0 in starts.items():
+                its, _ = h.run(cols, vals, rhs, x0.copy(), rtol, maxiter)
+                s["starts"][name] = (its, float(np.linalg.norm(rhs - _product(s, x0)) / bnorm))
+            s["kept"] = h.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
+            new = linsolve._Hierarchy(key, *ell_to_csr(cols, vals, counts), "rs", 100)
+            s["fresh"] = new.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
+            systems.append(s)
+        r0 = rhs - _product(dict(cols=cols, vals=vals), quad)
+        projection.push_correction(sol, quad, r0, by_id, dhist, rhist, state)
         return it, res, sol
 
     sim._solve_ppe = recording
     try:
         while len(systems) < steps:
             sim.step(*sim._bench_dt)
-            by_id = np.zeros(sim.ids.size)
-            by_id[sim.ids] = sim.p
-            past.insert(0, by_id)
+            p_by_id = np.zeros(n)
+            p_by_id[sim.ids] = sim.p
+            past.insert(0, p_by_id)
             del past[history:]
     finally:
         sim._solve_ppe = solve
     return systems
+
+
+def _newest(hist, state, k):
+    """The newest ``k`` columns of ring ``hist`` (``state`` = [valid, next]), newest last, as
+    a ring of k columns whose next column is 0."""
+    import numpy as np
+
+    K = hist.shape[1]
+    cols = [(state[1] - 1 - a) % K for a in range(k)][::-1]
+    return np.ascontiguousarray(hist[:, cols])
 
 
 def _galerkin(cols, vals, b, X):
@@ -107,7 +139,7 @@ def _starts(s, h):
     """The starts compared (name -> vector), from the past pressures ``h`` of the system's rows
     (newest first)."""
     out = {"last pressure": h[0], "linear": 2 * h[0] - h[1],
-           "quadratic (production)": 3 * h[0] - 3 * h[1] + h[2],
+           "quadratic": 3 * h[0] - 3 * h[1] + h[2],
            "cubic": 4 * h[0] - 6 * h[1] + 4 * h[2] - h[3]}
     import numpy as np
 
@@ -219,6 +251,7 @@ def one(angle, warmup, steps, every):
     return dict(
         angle=angle, steps=len(systems), rows=int(np.mean([s["b"].size for s in systems])),
         production_iterations=float(np.mean([s["iterations"] for s in systems])),
+        production_start_reproduced=int(sum(s["production_start_reproduced"] for s in systems)),
         starts={k: dict(iterations=float(np.mean([v[0] for v in vs])),
                         start_relative_residual_median=float(np.median([v[1] for v in vs])))
                 for k, vs in starts.items()},
@@ -302,6 +335,8 @@ def main():
                  date=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
         print(f"\n0.2 mm channel, {angle:g} deg: {r['steps']} PPE systems of {r['rows']} rows "
               f"after {a.warmup} steps; production {r['production_iterations']:.2f} iterations")
+        print(f"the production start reproduced (to 1e-10) in {r['production_start_reproduced']}"
+              f" of {r['steps']} steps")
         print(f"{'start (production hierarchy)':34} {'iterations':>10} {'start residual':>15} "
               f"{'+ products':>11}")
         for k, v in r["starts"].items():

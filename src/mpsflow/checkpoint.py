@@ -9,7 +9,8 @@ read:
   planes and normals, ids, PND, neighbour counts, free-surface flags, the step's work buffers;
 * time, step count, and the dt controller's state (dt is chosen afresh from the particles at the
   start of each interval; the extrapolated PPE start's history ``_h1``, ``_h2`` is valid for
-  ``_guess_avail`` steps of ``_guess_dt``);
+  ``_guess_avail`` steps of ``_guess_dt``), and the past corrections the start is projected
+  onto (``_dhist``, ``_rhist``, ``_proj_state``: ``projection.py``);
 * the neighbour list's reference positions (``_xref``, ``_yref``: the list was built there, so
   ``neighbours.neighbour_list`` of them gives the same list again, a pure function of its
   arguments; ``_xsort``, ``_ysort``: where the next sort by cell falls due), so the list is
@@ -56,6 +57,9 @@ FORMAT_VERSION = 1
 #: Per-particle arrays of the Simulation (all of its particle count, in its current order).
 PARTICLE_ARRAYS = ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd", "count",
                    "surface", "_h1", "_h2", "_xref", "_yref", "_xsort", "_ysort")
+#: The PPE start's projection history (``projection.py``): per particle, one column per stored
+#: step, and its [columns valid, next column].
+PROJECTION_ARRAYS = ("_dhist", "_rhist", "_proj_state")
 #: Scalars of the Simulation: clock, dt controller and PPE start, statistics.
 SCALARS = ("time", "step_count", "_guess_avail", "_guess_dt", "substeps_max",
            "steps_rejected", "rebuilds", "resorts")
@@ -152,7 +156,7 @@ def state(sim, rec, k: int) -> tuple[dict, dict]:
     """(meta, arrays) of ``sim`` and its recorder ``rec`` right after output ``k``."""
     from .jit import FINGERPRINT, PARALLEL
 
-    arrays = {name: getattr(sim, name) for name in PARTICLE_ARRAYS}
+    arrays = {name: getattr(sim, name) for name in PARTICLE_ARRAYS + PROJECTION_ARRAYS}
     for name, buf in sim._buf.items():
         arrays[f"buf.{name}"] = buf
     for name, dtype in SERIES.items():
@@ -279,7 +283,7 @@ def read(path) -> Checkpoint:
             f"{meta.get('mpsflow_version')}, numerics {str(meta.get('numerics'))[:12]}; this is "
             f"{__version__}, {FINGERPRINT[:12]}): resuming from it would not give this code's "
             f"result")
-    missing = [n for n in PARTICLE_ARRAYS if n not in arrays]
+    missing = [n for n in PARTICLE_ARRAYS + PROJECTION_ARRAYS if n not in arrays]
     if missing:
         raise CheckpointError(f"{path.name} lacks {missing}")
     return Checkpoint(path, meta, arrays)
@@ -385,6 +389,12 @@ def restore(sim, ck: Checkpoint):
         if a.shape != (n,) or a.dtype != cur.dtype:
             raise CheckpointError(f"{ck.path.name}: {name} is {a.dtype}{a.shape}, the run's "
                                   f"{cur.dtype}({n},)")
+        np.copyto(cur, a)
+    for name in PROJECTION_ARRAYS:  # their shape follows ppe_projection, matched above
+        a, cur = arrays[name], getattr(sim, name)
+        if a.shape != cur.shape or a.dtype != cur.dtype:
+            raise CheckpointError(f"{ck.path.name}: {name} is {a.dtype}{a.shape}, the run's "
+                                  f"{cur.dtype}{cur.shape}")
         np.copyto(cur, a)
     for name, buf in sim._buf.items():
         np.copyto(buf, arrays[f"buf.{name}"])

@@ -56,7 +56,7 @@ PARALLEL = numba.config.NUMBA_NUM_THREADS > 1
 #: kernels and the package modules they import at top level (``tests/test_jit.py`` derives the
 #: set from the sources and checks it against this one).
 NUMERIC_MODULES = ("boundaries", "compile_lock", "jit", "kernels", "linsolve", "moving_wall",
-                   "neighbours", "operators", "ppe", "reference_operators", "scheme", "solver",
+                   "neighbours", "operators", "ppe", "projection", "reference_operators", "scheme", "solver",
                    "sparse", "stepper", "viscosity")
 
 

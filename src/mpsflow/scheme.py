@@ -135,6 +135,8 @@ CODES = {"gradient": GRADIENTS, "laplacian": LAPLACIANS, "wall_velocity": WALL_V
 VISCOSITIES = ("explicit", "implicit")
 SOURCES = ("pnd", "mixed")
 PPE_SOLVERS = ("auto", "amg", "jacobi")
+#: The most past corrections ``ppe_projection`` may keep (``projection.py``).
+PROJECTION_MAX = 8
 #: boolean spellings of clip_negative_pressure
 _CLIP_ALIASES = {True: "always", False: "never", "true": "always", "false": "never"}
 
@@ -178,6 +180,10 @@ class Scheme(_Options):
       ppe_initial_guess  where CG starts: the last pressure ('previous') or its extrapolation in
                          time through the last two ('linear') or three ('quadratic', default)
                          steps of the same dt; only the iteration count depends on it
+      ppe_projection     that start moved by its projection onto the corrections the solves of
+                         the last ppe_projection steps made (``projection.py``, Fischer 1998;
+                         default 4, 0: the extrapolation alone, at most 8); only the iteration
+                         count depends on it
     Free surface (§2.2.2, mixed criterion: both must hold)
       surface_beta_pnd   pnd < beta * n0 (paper 0.97)
       surface_beta_count neighbour count (Eq. 9 weight) < beta * N0 (paper 0.85)
@@ -221,6 +227,7 @@ class Scheme(_Options):
     ppe_rtol: float = 1e-8
     ppe_maxiter: int = 2000
     ppe_initial_guess: str = "quadratic"
+    ppe_projection: int = 4
     surface_beta_pnd: float = 0.97
     surface_beta_count: float = 0.85
     collision: bool = False
@@ -253,6 +260,11 @@ class Scheme(_Options):
         _choices("ppe_initial_guess", self.ppe_initial_guess, PPE_GUESSES)
         if self.ppe_maxiter < 1:
             raise ConfigError(f"ppe_maxiter={self.ppe_maxiter!r} must be >= 1")
+        if isinstance(self.ppe_projection, bool) or not isinstance(self.ppe_projection, int) \
+                or not 0 <= self.ppe_projection <= PROJECTION_MAX:
+            raise ConfigError(f"ppe_projection={self.ppe_projection!r} must be an integer in "
+                              f"0..{PROJECTION_MAX} (the past corrections the PPE's start is "
+                              f"projected onto; 0: none)")
         _in_range("surface_beta_pnd", self.surface_beta_pnd, 0.0, 1.0, hi_open=False)
         _in_range("surface_beta_count", self.surface_beta_count, 0.0, 1.0, hi_open=False)
         _in_range("collision_distance", self.collision_distance, 0.0, 1.0, hi_open=False)

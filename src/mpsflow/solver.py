@@ -22,7 +22,7 @@ import time as _time
 
 import numpy as np
 
-from . import boundaries, moving_wall, operators, ppe, sparse, stepper, viscosity
+from . import boundaries, moving_wall, operators, ppe, projection, sparse, stepper, viscosity
 from .compile_lock import compile_lock
 from .jit import PARALLEL, kernel
 from .kernels import DUMMY, FLUID, LatticeConstants
@@ -134,6 +134,11 @@ class Simulation:
         self._guess_order = s.code("ppe_initial_guess")
         self._guess_avail = 0
         self._guess_dt = 0.0
+        # the corrections of the last solves and the residuals they removed, per particle, that
+        # the start is projected onto (projection.py); _proj_state = [columns valid, next one]
+        k = s.ppe_projection
+        self._dhist, self._rhist = np.zeros((n, k)), np.zeros((n, k))
+        self._proj_state = np.zeros(2, dtype=np.int64)
         self.fx, self.fy = params.force
         self.lap_mode = s.code("laplacian")
         self.clip_mode = s.code("clip_negative_pressure")
@@ -177,7 +182,7 @@ class Simulation:
         if resort:
             if not np.array_equal(order, np.arange(order.size)):
                 for name in ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd",
-                             "count", "surface", "_h1", "_h2"):
+                             "count", "surface", "_h1", "_h2", "_dhist", "_rhist"):
                     setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
                 start, nbr, _ = neighbour_list(self.x, self.y, self.kind, self.Lx,
                                                self.layout.ymin, self.layout.ymax, self.cutoff)
@@ -280,7 +285,8 @@ class Simulation:
             guess_order=self._guess_order_now())
         scratch = stepper.Scratch(pnd=self.pnd, count=self.count, surface=self.surface,
                                   divu=b["divu"], un=b["un"], vn=b["vn"], gx=b["gx"],
-                                  gy=b["gy"], h1=self._h1, h2=self._h2)
+                                  gy=b["gy"], h1=self._h1, h2=self._h2, dhist=self._dhist,
+                                  rhist=self._rhist, pstate=self._proj_state)
         return (self._particles(), (self.start, self.nbr), self._geometry(), tuple(lattice),
                 tuple(options), tuple(stepping), tuple(scratch), self._vgroups)
 
@@ -297,10 +303,12 @@ class Simulation:
             clock = (self.time, self.step_count)
         if dt != self._guess_dt:  # the extrapolation needs past steps of this dt
             self._guess_avail, self._guess_dt = 0, dt
+            self._proj_state[0] = 0  # and the projection corrections of this dt's starts
         try:
             self._step(dt, nsub)
         except StepRejected:
             self._guess_avail = 0  # the history has moved on with the rejected step
+            self._proj_state[0] = 0
             if s.step_retries == 0:
                 raise
             for name in saved:
@@ -346,16 +354,22 @@ class Simulation:
         self._raise_health(bad, code, dt)
 
     def _solve_ppe(self, row, nrow, cols, vals, counts, rhs):
-        """Stage 5: the PPE solved from the extrapolated pressure (``ppe.guess_rows``) by
-        Jacobi-CG or AMG-CG; returns (iterations, relative residual, solution)."""
+        """Stage 5: the PPE solved from the extrapolated pressure (``ppe.guess_rows``), moved by
+        its projection onto the last corrections (``projection.py``), by Jacobi-CG or AMG-CG;
+        returns (iterations, relative residual, solution)."""
         s = self.scheme
         sol = ppe.guess_rows(self.p, self._h1, self._h2, self._guess_order_now(), row, nrow)
+        x0, r0 = projection.project_start(sol, cols, vals, rhs, row, self._dhist, self._rhist,
+                                          self._proj_state)
         if self._use_jacobi:
             it, res = sparse.pcg_ell(cols, vals, rhs, sol, s.ppe_rtol, s.ppe_maxiter)
         else:
             key = ppe.row_keys(row, nrow, self.ids)
             it, res = self._amg.solve_ell(key, cols, vals, counts, rhs, sol, s.ppe_rtol,
                                           s.ppe_maxiter)
+        if res <= s.ppe_rtol or nrow == 0:
+            projection.push_correction(sol, x0, r0, row, self._dhist, self._rhist,
+                                       self._proj_state)
         return it, res, sol
 
     def _after_ppe(self, dt, it, res, nrow, vres, viters):

@@ -27,7 +27,7 @@ from collections import namedtuple
 
 from numba import prange
 
-from . import boundaries, operators, ppe, sparse, viscosity
+from . import boundaries, operators, ppe, projection, sparse, viscosity
 from .jit import kernel
 from .kernels import FLUID
 
@@ -48,8 +48,9 @@ Options = namedtuple("Options", "lap_mode wall_mode grad_mode clip_mode implicit
 #: compressibility term alpha rho / dt^2, the speed bound l0 / dt, the initial guess's degree.
 Stepping = namedtuple("Stepping", "dt nsub fx fy mixed_gamma diag_extra vmax guess_order")
 #: Per-particle work arrays the step writes: PND, neighbour count, free-surface flags,
-#: divergence, collision velocities, pressure gradient, the pressure history of the guess.
-Scratch = namedtuple("Scratch", "pnd count surface divu un vn gx gy h1 h2")
+#: divergence, collision velocities, pressure gradient, the pressure history of the guess, the
+#: past corrections of the start's projection and their state (``projection.py``).
+Scratch = namedtuple("Scratch", "pnd count surface divu un vn gx gy h1 h2 dhist rhist pstate")
 #: The pairs at r* (``operators.pair_geometry``).
 Pairs = namedtuple("Pairs", "ps pe pj dx dy r w f")
 
@@ -107,7 +108,7 @@ def provisional_pairs(particles, nlist, geometry, options, stepping, scratch):
     (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
      beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
     dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     _move(x, y, u, v, kind, dt)
     pairs = operators.pair_geometry(x, y, kind, start, nbr, re, Lx, collision, pnd, count)
     if collision:
@@ -123,7 +124,7 @@ def free_surface(particles, lattice, options, scratch):
     n0, count0, d_over_n0, ppe_coef, lap_coef = lattice
     (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
      beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     boundaries.free_surface(pnd, count, kind, n0, count0, beta_pnd, beta_count, surface)
 
 
@@ -138,7 +139,7 @@ def ppe_system(pairs, particles, lattice, options, stepping, scratch):
     (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
      beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
     dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     row, nrow = ppe.unknown_rows(kind, surface)
     if mixed:
         operators.divergence(ps, pe, pj, dx, dy, f, u, v, d_over_n0, divu)
@@ -152,7 +153,7 @@ def ppe_system(pairs, particles, lattice, options, stepping, scratch):
 def predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups):
     """Stages 1-4: returns (pairs, row, nrow, cols, vals, counts, rhs, viscous residual,
     viscous iterations)."""
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     vres, viters = viscosity.viscous_stage(particles, nlist, geometry, lattice, options,
                                            stepping, surface, vgroups)
     pairs = provisional_pairs(particles, nlist, geometry, options, stepping, scratch)
@@ -174,7 +175,7 @@ def correct(sol, row, pairs, particles, geometry, lattice, options, stepping, sc
     (lap_mode, wall_mode, grad_mode, clip_mode, implicit, collision, coll_dist, coll_e,
      beta_pnd, beta_count, mixed, nu, rho, gamma, rtol, maxiter) = options
     dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     ppe.scatter_rows(sol, row, p, ppe.clip_now(clip_mode, surface))
     operators.gradient(ps, pe, pj, dx, dy, f, p, kind, d_over_n0, grad_mode, gx, gy)
     _apply_gradient(x, y, u, v, gx, gy, kind, dt, rho)
@@ -192,11 +193,13 @@ def step_jacobi(particles, nlist, geometry, lattice, options, stepping, scratch,
      viters) = predict(particles, nlist, geometry, lattice, options, stepping, scratch, vgroups)
     x, y, u, v, p, kind, plane, normal = particles
     dt, nsub, fx, fy, mixed_gamma, diag_extra, vmax, guess_order = stepping
-    pnd, count, surface, divu, un, vn, gx, gy, h1, h2 = scratch
+    pnd, count, surface, divu, un, vn, gx, gy, h1, h2, dhist, rhist, pstate = scratch
     sol = ppe.guess_rows(p, h1, h2, guess_order, row, nrow)
+    x0, r0 = projection.project_start(sol, cols, vals, rhs, row, dhist, rhist, pstate)
     it, res = sparse.pcg_ell(cols, vals, rhs, sol, rtol, maxiter)
     if not (res <= rtol) and nrow > 0:
         return it, res, nrow, vres, viters, -1, HEALTHY
+    projection.push_correction(sol, x0, r0, row, dhist, rhist, pstate)
     bad, code = correct(sol, row, pairs, particles, geometry, lattice, options, stepping,
                         scratch)
     return it, res, nrow, vres, viters, bad, code

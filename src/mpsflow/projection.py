@@ -1,0 +1,154 @@
+"""The PPE's CG start projected onto the corrections of the last steps (``Scheme.ppe_projection``).
+
+The start of step n, x0 (the pressure extrapolated in time: ``ppe.guess_rows``), misses the
+solution by a correction e = A^-1 b - x0.  The corrections of successive steps are alike: they
+come from the same particles passing one another, a little further on.  So the start is improved
+by its Galerkin projection onto the span of the last k corrections d_1..d_k (the start of least
+A-norm error in x0 + span(d)), as P. F. Fischer's projection does for successive right-hand sides
+("Projection techniques for iterative solution of Ax = b with successive right-hand sides",
+Comput. Methods Appl. Mech. Engrg. 163 (1998) 193-204):
+
+    x0 <- x0 + D c,      (D^T A D) c = D^T (b - A x0).
+
+Here A changes a little from step to step, and A D would cost k matrix products per step.  Each
+correction is stored with the residual it removed, r_j = b_j - A_j x0_j = A_j d_j (to the solve's
+tolerance), so r_j stands for A d_j: the Gram matrix is the symmetric part of D^T R, and the
+projection costs no matrix product, only one pass over the rows with k^2 + k products per row
+and the residual of x0.  Only the start changes; CG still stops at ``ppe_rtol``.
+
+Measured over 300 steps of the 0.2 mm channel after 1000 (``benchmarks/bench_ppe_iterations.py``
+prints it): the last 4 corrections take AMG-CG from 3.71 / 4.57 / 5.67 iterations per step to
+about 2.3 / 3.2 / 4.8 at 2 / 5 / 15 deg; with the exact A D the same to two decimals.
+
+The history is per particle (``dhist``, ``rhist``: one column per stored step, a ring of
+``dhist.shape[1]`` columns; ``state`` = [columns valid, next column]), so it follows the particles
+through a re-sorting and through rows that come and go (a particle without a row stores zeros).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import kernel
+
+#: A stored direction whose pivot in the unit-diagonal LDL^T of the Gram matrix falls below this
+#: (its sine to the span of the newer ones, squared) adds nothing and is left out.
+PIVOT_MIN = 1e-8
+
+
+@kernel()
+def solve_small(H, f):
+    """c with H c = f for the small symmetric (semi-)definite H: LDL^T of its unit-diagonal
+    scaling, directions with a pivot below ``PIVOT_MIN`` (or a zero diagonal) left out (c = 0
+    there).  Written out, so the result is the same on every processor."""
+    m = f.shape[0]
+    s = np.zeros(m)
+    for a in range(m):
+        if H[a, a] > 0.0:
+            s[a] = np.sqrt(H[a, a])
+    Hs = np.zeros((m, m))
+    fs = np.zeros(m)
+    for a in range(m):
+        if s[a] > 0.0:
+            fs[a] = f[a] / s[a]
+            for q in range(m):
+                if s[q] > 0.0:
+                    Hs[a, q] = H[a, q] / (s[a] * s[q])
+    L = np.zeros((m, m))
+    D = np.zeros(m)
+    for j in range(m):
+        if s[j] == 0.0:
+            continue
+        dj = Hs[j, j]
+        for q in range(j):
+            dj -= L[j, q] * L[j, q] * D[q]
+        if not dj > PIVOT_MIN:
+            continue
+        D[j] = dj
+        for i in range(j + 1, m):
+            t = Hs[i, j]
+            for q in range(j):
+                t -= L[i, q] * L[j, q] * D[q]
+            L[i, j] = t / dj
+    y = fs.copy()
+    for i in range(m):
+        for q in range(i):
+            y[i] -= L[i, q] * y[q]
+    c = np.zeros(m)
+    for i in range(m - 1, -1, -1):
+        t = y[i] / D[i] if D[i] > 0.0 else 0.0
+        for q in range(i + 1, m):
+            t -= L[q, i] * c[q]
+        c[i] = t
+    for a in range(m):
+        c[a] = c[a] / s[a] if s[a] > 0.0 else 0.0
+    return c
+
+
+@kernel()
+def project_start(x, cols, vals, b, row, dhist, rhist, state):
+    """Move the CG start ``x`` (PPE rows; ELL matrix ``cols``, ``vals``) by its projection onto
+    the stored corrections (see the module docstring), in place.  Returns (x0, r0): the start
+    before the move and its residual b - A x0, which ``push_correction`` stores after the
+    solve; empty when no history is kept (``dhist`` has no columns), and then ``x`` is left as
+    it is."""
+    K = dhist.shape[1]
+    nrow = x.shape[0]
+    if K == 0:
+        return np.zeros(0), np.zeros(0)
+    x0 = x.copy()
+    r0 = np.empty(nrow)
+    width = cols.shape[1]
+    for r in range(nrow):
+        s = 0.0
+        for k in range(width):
+            s += vals[r, k] * x[np.uint64(cols[r, k])]
+        r0[r] = b[r] - s
+    m = state[0]
+    if m == 0:
+        return x0, r0
+    slot = np.empty(m, dtype=np.int64)  # newest first
+    for a in range(m):
+        slot[a] = (state[1] - 1 - a) % K
+    G = np.zeros((m, m))
+    f = np.zeros(m)
+    for i in range(row.shape[0]):
+        r = row[i]
+        if r >= 0:
+            for a in range(m):
+                da = dhist[i, slot[a]]
+                f[a] += da * r0[r]
+                for q in range(m):
+                    G[a, q] += da * rhist[i, slot[q]]
+    H = np.empty((m, m))
+    for a in range(m):
+        for q in range(m):
+            H[a, q] = 0.5 * (G[a, q] + G[q, a])
+    c = solve_small(H, f)
+    for i in range(row.shape[0]):
+        r = row[i]
+        if r >= 0:
+            s = 0.0
+            for a in range(m):
+                s += c[a] * dhist[i, slot[a]]
+            x[r] += s
+    return x0, r0
+
+
+@kernel()
+def push_correction(x, x0, r0, row, dhist, rhist, state):
+    """Store the correction the solve made, x - x0, and the residual it removed, r0, of every
+    particle (zeros for one without a row) in the history's next column."""
+    K = dhist.shape[1]
+    if K == 0:
+        return
+    j = state[1]
+    for i in range(row.shape[0]):
+        r = row[i]
+        if r >= 0:
+            dhist[i, j] = x[r] - x0[r]
+            rhist[i, j] = r0[r]
+        else:
+            dhist[i, j] = 0.0
+            rhist[i, j] = 0.0
+    state[1] = (j + 1) % K
+    state[0] = min(state[0] + 1, K)
