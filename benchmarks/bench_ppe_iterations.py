@@ -79,8 +79,9 @@ def _record(sim, steps, history):
             starts = _starts(s, [q[key] for q in past])
             for k in (1, 2, 4, 8):
                 x = quad.copy()
-                projection.project_start(x, cols, vals, rhs, by_id, _newest(dhist, state, k),
-                                         _newest(rhist, state, k), np.array([k, 0]))
+                projection.project_start(x, cols, vals, rhs, by_id,
+                                         np.ascontiguousarray(dhist[:, :k]),
+                                         np.ascontiguousarray(rhist[:, :k]), np.array([k]))
                 starts[f"quadratic + projection, last {k}"] = x
             mine = starts["quadratic + projection, last 4"]  # summed in id order, not the solver's
             s["production_start_reproduced"] = bool(
@@ -107,16 +108,6 @@ def _record(sim, steps, history):
     finally:
         sim._solve_ppe = solve
     return systems
-
-
-def _newest(hist, state, k):
-    """The newest ``k`` columns of ring ``hist`` (``state`` = [valid, next]), newest last, as
-    a ring of k columns whose next column is 0."""
-    import numpy as np
-
-    K = hist.shape[1]
-    cols = [(state[1] - 1 - a) % K for a in range(k)][::-1]
-    return np.ascontiguousarray(hist[:, cols])
 
 
 def _galerkin(cols, vals, b, X):

@@ -29,8 +29,8 @@ def _spd_ell(n, seed):
 
 
 def _history(A, D, n_particles, row):
-    """dhist / rhist holding the corrections D (rows x k) with the exact residuals A D, newest in
-    the last column written, and the ring state."""
+    """dhist / rhist holding the corrections D (rows x k) with their exact residuals A D, and
+    the state (all k stored)."""
     k = D.shape[1]
     dhist = np.zeros((n_particles, k))
     rhist = np.zeros((n_particles, k))
@@ -116,7 +116,7 @@ def test_no_history_leaves_the_start_alone():
     assert np.array_equal(x, keep) and np.array_equal(x0, keep)  # nothing stored yet
 
 
-def test_push_correction_fills_a_ring_of_the_newest_corrections():
+def test_push_correction_keeps_the_newest_corrections_in_a_ring():
     n_particles, k = 6, 3
     row = np.array([0, -1, 1, 2, -1, 3], dtype=np.int64)
     dhist, rhist = np.full((n_particles, k), np.nan), np.full((n_particles, k), np.nan)
@@ -127,10 +127,29 @@ def test_push_correction_fills_a_ring_of_the_newest_corrections():
         r0 = np.full(4, -(step + 1.0))
         projection.push_correction(x, x0, r0, row, dhist, rhist, state)
     assert list(state) == [k, (k + 2) % k]
-    newest = (state[1] - 1) % k
-    assert np.all(dhist[row >= 0, newest] == k + 2) and np.all(rhist[row >= 0, newest] == -(k + 2))
+    assert np.array_equal(dhist[row >= 0], np.tile([4.0, 5.0, 3.0], (4, 1)))
+    assert np.array_equal(rhist[row >= 0], -np.tile([4.0, 5.0, 3.0], (4, 1)))
     assert np.all(dhist[row < 0] == 0.0) and np.all(rhist[row < 0] == 0.0)
-    assert sorted(dhist[0]) == [3.0, 4.0, 5.0]
+    projection.forget(dhist, rhist, state)
+    assert list(state) == [0, 0] and not dhist.any() and not rhist.any()
+
+
+@pytest.mark.parametrize("k", range(1, PROJECTION_MAX + 1))
+def test_every_history_length_projects_alike(k):
+    """Each column count has a kernel of its own (``projection._projection_kernel``): each sums
+    the Gram matrix of its columns as numpy does, and moves the start by the solution."""
+    n = 30
+    rng = np.random.default_rng(k)
+    row = np.arange(n + 3, dtype=np.int64) - 3  # three particles without a row
+    dhist, rhist = rng.normal(size=(n + 3, k)), rng.normal(size=(n + 3, k))
+    rhist[3:] += 3.0 * dhist[3:]  # a Gram matrix near the SPD one of exact residuals
+    r0 = rng.normal(size=n)
+    x = np.zeros(n)
+    H, f = projection.project(row, dhist, rhist, r0, x)
+    D, R = dhist[3:], rhist[3:]
+    np.testing.assert_allclose(H, 0.5 * (D.T @ R + R.T @ D), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(f, D.T @ r0, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(x, D @ np.linalg.solve(H, f), rtol=1e-8, atol=1e-10)
 
 
 @pytest.mark.parametrize("bad", [-1, PROJECTION_MAX + 1, 2.5, True, "four"])
@@ -179,4 +198,4 @@ def test_projection_history_restarts_with_a_new_dt_and_after_a_rejected_step():
     with pytest.raises(StepRejected):
         sim.step(5e-5)
     sim._step = step
-    assert sim._proj_state[0] == 0
+    assert sim._proj_state[0] == 0 and not sim._dhist.any() and not sim._rhist.any()

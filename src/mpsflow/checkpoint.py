@@ -58,7 +58,7 @@ FORMAT_VERSION = 1
 PARTICLE_ARRAYS = ("x", "y", "u", "v", "p", "kind", "plane", "normal", "ids", "pnd", "count",
                    "surface", "_h1", "_h2", "_xref", "_yref", "_xsort", "_ysort")
 #: The PPE start's projection history (``projection.py``): per particle, one column per stored
-#: step, and its [columns valid, next column].
+#: step, and [how many are stored, the next column].
 PROJECTION_ARRAYS = ("_dhist", "_rhist", "_proj_state")
 #: Scalars of the Simulation: clock, dt controller and PPE start, statistics.
 SCALARS = ("time", "step_count", "_guess_avail", "_guess_dt", "substeps_max",

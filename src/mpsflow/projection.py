@@ -20,15 +20,18 @@ Measured over 300 steps of the 0.2 mm channel after 1000 (``benchmarks/bench_ppe
 prints it): the last 4 corrections take AMG-CG from 3.71 / 4.57 / 5.67 iterations per step to
 about 2.3 / 3.2 / 4.8 at 2 / 5 / 15 deg; with the exact A D the same to two decimals.
 
-The history is per particle (``dhist``, ``rhist``: one column per stored step, a ring of
-``dhist.shape[1]`` columns; ``state`` = [columns valid, next column]), so it follows the particles
-through a re-sorting and through rows that come and go (a particle without a row stores zeros).
+The history is per particle (``dhist``, ``rhist``: one column per stored step, a ring: ``state``
+= [how many are stored, the column the next one goes to]), so it follows the particles through a
+re-sorting and through rows that come and go (a particle without a row stores zeros).  Columns not yet stored are
+zeros, and a zero direction is left out of the projection, so the kernels always sum over all
+``dhist.shape[1]`` columns, a constant of the run.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .jit import kernel
+from .jit import cached_kernel, kernel
+from .scheme import PROJECTION_MAX
 
 #: A stored direction whose pivot in the unit-diagonal LDL^T of the Gram matrix falls below this
 #: (its sine to the span of the newer ones, squared) adds nothing and is left out.
@@ -84,6 +87,68 @@ def solve_small(H, f):
     return c
 
 
+def _projection_kernel(K):
+    """The kernel that moves the rows' start ``x`` by its projection onto K stored corrections,
+    given the start's residual ``r0``: over the particles with a PPE row it sums the Gram
+    matrix G_aq = sum d_a r_q + d_q r_a (upper triangle: twice the symmetric part of D^T R)
+    and f = D^T r0, solves (G / 2) c = f, and adds D c.  K is a constant of the kernel, so its
+    loops unroll: about twice as fast as with K read at run time."""
+    def project(row, dhist, rhist, r0, x):
+        G = np.zeros((K, K))
+        f = np.zeros(K)
+        for i in range(row.shape[0]):
+            r = row[i]
+            if r >= 0:
+                ri = r0[r]
+                for a in range(K):
+                    da = dhist[i, a]
+                    ra = rhist[i, a]
+                    f[a] += da * ri
+                    for q in range(a, K):
+                        G[a, q] += da * rhist[i, q] + dhist[i, q] * ra
+        H = np.empty((K, K))
+        for a in range(K):
+            for q in range(a, K):
+                H[a, q] = 0.5 * G[a, q]
+                H[q, a] = H[a, q]
+        c = solve_small(H, f)
+        for i in range(row.shape[0]):
+            r = row[i]
+            if r >= 0:
+                s = 0.0
+                for a in range(K):
+                    s += c[a] * dhist[i, a]
+                x[r] += s
+        return H, f
+
+    return cached_kernel(project, f"projection_project_{K}")
+
+
+_PROJECT1, _PROJECT2, _PROJECT3, _PROJECT4, _PROJECT5, _PROJECT6, _PROJECT7, _PROJECT8 = (
+    _projection_kernel(K) for K in range(1, PROJECTION_MAX + 1))
+
+
+@kernel()
+def project(row, dhist, rhist, r0, x):
+    """``_projection_kernel`` for the history's column count; returns its (G / 2, f)."""
+    K = dhist.shape[1]
+    if K == 1:
+        return _PROJECT1(row, dhist, rhist, r0, x)
+    if K == 2:
+        return _PROJECT2(row, dhist, rhist, r0, x)
+    if K == 3:
+        return _PROJECT3(row, dhist, rhist, r0, x)
+    if K == 4:
+        return _PROJECT4(row, dhist, rhist, r0, x)
+    if K == 5:
+        return _PROJECT5(row, dhist, rhist, r0, x)
+    if K == 6:
+        return _PROJECT6(row, dhist, rhist, r0, x)
+    if K == 7:
+        return _PROJECT7(row, dhist, rhist, r0, x)
+    return _PROJECT8(row, dhist, rhist, r0, x)
+
+
 @kernel()
 def project_start(x, cols, vals, b, row, dhist, rhist, state):
     """Move the CG start ``x`` (PPE rows; ELL matrix ``cols``, ``vals``) by its projection onto
@@ -103,41 +168,16 @@ def project_start(x, cols, vals, b, row, dhist, rhist, state):
         for k in range(width):
             s += vals[r, k] * x[np.uint64(cols[r, k])]
         r0[r] = b[r] - s
-    m = state[0]
-    if m == 0:
-        return x0, r0
-    slot = np.empty(m, dtype=np.int64)  # newest first
-    for a in range(m):
-        slot[a] = (state[1] - 1 - a) % K
-    G = np.zeros((m, m))
-    f = np.zeros(m)
-    for i in range(row.shape[0]):
-        r = row[i]
-        if r >= 0:
-            for a in range(m):
-                da = dhist[i, slot[a]]
-                f[a] += da * r0[r]
-                for q in range(m):
-                    G[a, q] += da * rhist[i, slot[q]]
-    H = np.empty((m, m))
-    for a in range(m):
-        for q in range(m):
-            H[a, q] = 0.5 * (G[a, q] + G[q, a])
-    c = solve_small(H, f)
-    for i in range(row.shape[0]):
-        r = row[i]
-        if r >= 0:
-            s = 0.0
-            for a in range(m):
-                s += c[a] * dhist[i, slot[a]]
-            x[r] += s
+    if state[0] > 0:
+        project(row, dhist, rhist, r0, x)
     return x0, r0
 
 
 @kernel()
 def push_correction(x, x0, r0, row, dhist, rhist, state):
     """Store the correction the solve made, x - x0, and the residual it removed, r0, of every
-    particle (zeros for one without a row) in the history's next column."""
+    particle (zeros for one without a row) in the history's column ``state[1]`` (the oldest
+    one once all are stored; the projection takes the columns in any order)."""
     K = dhist.shape[1]
     if K == 0:
         return
@@ -150,5 +190,15 @@ def push_correction(x, x0, r0, row, dhist, rhist, state):
         else:
             dhist[i, j] = 0.0
             rhist[i, j] = 0.0
-    state[1] = (j + 1) % K
     state[0] = min(state[0] + 1, K)
+    state[1] = (j + 1) % K
+
+
+@kernel()
+def forget(dhist, rhist, state):
+    """Drop the stored corrections (a new dt, a rejected step): zeros, which the projection
+    leaves out."""
+    dhist[:] = 0.0
+    rhist[:] = 0.0
+    state[0] = 0
+    state[1] = 0

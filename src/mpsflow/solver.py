@@ -135,7 +135,7 @@ class Simulation:
         self._guess_avail = 0
         self._guess_dt = 0.0
         # the corrections of the last solves and the residuals they removed, per particle, that
-        # the start is projected onto (projection.py); _proj_state = [columns valid, next one]
+        # the start is projected onto (projection.py); _proj_state: [how many are stored, the next column]
         k = s.ppe_projection
         self._dhist, self._rhist = np.zeros((n, k)), np.zeros((n, k))
         self._proj_state = np.zeros(2, dtype=np.int64)
@@ -303,12 +303,13 @@ class Simulation:
             clock = (self.time, self.step_count)
         if dt != self._guess_dt:  # the extrapolation needs past steps of this dt
             self._guess_avail, self._guess_dt = 0, dt
-            self._proj_state[0] = 0  # and the projection corrections of this dt's starts
+            # and so do the corrections the start is projected onto
+            projection.forget(self._dhist, self._rhist, self._proj_state)
         try:
             self._step(dt, nsub)
         except StepRejected:
             self._guess_avail = 0  # the history has moved on with the rejected step
-            self._proj_state[0] = 0
+            projection.forget(self._dhist, self._rhist, self._proj_state)
             if s.step_retries == 0:
                 raise
             for name in saved:
