@@ -4,7 +4,8 @@ Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup
 times each component of the next step on copies of that state, best of ``--repeats`` blocks
 (CPU time of this one-thread process, so other load on the host does not stretch it):
 the viscous stage (operator build + explicit sub-steps, each also alone), the provisional pair
-pass, PND, PPE assembly, the AMG-preconditioned CG solve and one of its V-cycles, the correction
+pass, PND, PPE assembly, the PPE's start (its extrapolation and projection), the
+AMG-preconditioned CG solve and one of its V-cycles, the correction
 and its gradient, and the whole step.  Each figure is also given in pair passes
 (``pair_pass.py``: the reference kernel, timed in this process between the components), and the
 figures go to ``benchmarks/results.csv`` with the host and commit.
@@ -37,7 +38,7 @@ def main():
 
     from pair_pass import PairPass, codegen_label, record
 
-    from mpsflow import jit, linsolve, operators, ppe, stepper, viscosity
+    from mpsflow import jit, linsolve, operators, ppe, projection, stepper, viscosity
     from mpsflow.io import git_commit, host_description
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
@@ -53,7 +54,8 @@ def main():
     for _ in range(a.warmup):
         s.step(dt, nsub)
     n = s.x.size
-    saved = {k: getattr(s, k).copy() for k in ("x", "y", "u", "v", "p", "surface", "_h1", "_h2")}
+    saved = {k: getattr(s, k).copy() for k in ("x", "y", "u", "v", "p", "surface", "_h1", "_h2",
+                                               "_dhist", "_rhist", "_proj_state")}
     avail = s._guess_avail
 
     def reset():
@@ -118,8 +120,14 @@ def main():
                                 count)[6]
     timed("  PPE assembly", lambda: ppe.assemble_ppe_ell(
         ps, pe, pj, w, s.kind, row, nrow, s.lc.laplacian_coef, 1.0))
-    sol0 = ppe.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(),
-                               s._guess_order_now(), row, nrow)
+    def start():  # the production start: extrapolation, then its projection (projection.py)
+        x = ppe.guess_rows(s.p, saved["_h1"].copy(), saved["_h2"].copy(), s._guess_order_now(),
+                           row, nrow)
+        projection.project_start(x, cols, vals, rhs, row, saved["_dhist"], saved["_rhist"],
+                                 saved["_proj_state"])
+        return x
+
+    sol0 = start()
     key = ppe.row_keys(row, nrow, s.ids)
 
     def solve():
@@ -128,6 +136,7 @@ def main():
                                      s.scheme.ppe_maxiter)
         out["x"] = x
 
+    timed("PPE start (extrapolation, projection)", start)
     timed("PPE solve (CG + AMG)", solve)
     print(f"  iterations {out['it'][0]}, relative residual {out['it'][1]:.2e}")
     if not s._use_jacobi and s._amg.hierarchies:
@@ -151,7 +160,8 @@ def main():
     vc = next((v for k, v in f.items() if k.startswith("one V-cycle")), None)
     if vc is not None:
         print(f"one V-cycle / viscous stage: {vc / f['viscous stage']:.2f}")
-    print(f"PPE solve / whole step: {f['PPE solve'] / f['whole step']:.2f}; whole step: "
+    ppe_phase = f["PPE start"] + f["PPE solve"]  # what a run's 'ppe_solve' phase holds
+    print(f"PPE start and solve / whole step: {ppe_phase / f['whole step']:.2f}; whole step: "
           f"{f['whole step'] / ref.best:.1f} pair passes per particle-step")
     case = (f"poiseuille {a.angle:g} deg 0.2 mm" + "".join(f" {kv}" for kv in a.set)
             + codegen_label())

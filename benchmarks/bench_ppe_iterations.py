@@ -8,7 +8,8 @@ the pressures of the last steps), and solves each again to the production tolera
 - *start*: the production hierarchy from other starts: the last pressure, its linear, quadratic
   and cubic extrapolation in time, the quadratic one moved by its projection onto the
   corrections of the last k solves (``mpsflow.projection``; the production start is k =
-  ``Scheme.ppe_projection``, 4, and the benchmark checks it reproduces it), and the
+  ``Scheme.ppe_projection``, 4, and the benchmark checks it reproduces it; and the same with the
+  exact matrix products A D in place of the stored residuals), and the
   Galerkin projection of the system onto the span of the last k pressures (the start of least
   A-norm error there; it costs k matrix products more per step);
 - *hierarchy*: the production start with a hierarchy set up afresh on that step's matrix, against
@@ -83,6 +84,16 @@ def _record(sim, steps, history):
                                          np.ascontiguousarray(dhist[:, :k]),
                                          np.ascontiguousarray(rhist[:, :k]), np.array([k]))
                 starts[f"quadratic + projection, last {k}"] = x
+            x = quad.copy()  # the same with the exact A D in place of the stored residuals
+            D = np.ascontiguousarray(dhist[:, :4])
+            AD = np.zeros_like(D)
+            mine = by_id >= 0
+            for j in range(4):
+                q = np.zeros(nrow)
+                q[by_id[mine]] = D[mine, j]
+                AD[mine, j] = _product(dict(cols=cols, vals=vals), q)[by_id[mine]]
+            projection.project_start(x, cols, vals, rhs, by_id, D, AD, np.array([4, 0]))
+            starts["quadratic + projection, last 4, exact A D"] = x
             mine = starts["quadratic + projection, last 4"]  # summed in id order, not the solver's
             s["production_start_reproduced"] = bool(
                 np.abs(mine - start).max() <= 1e-10 * np.abs(start).max())
@@ -267,7 +278,8 @@ def _table_rows(r):
     base = dict(host=r["host"], commit=r["commit"], date=r["date"], angle=f"{r['angle']:g}")
     rows = []
     for k, v in r["starts"].items():
-        extra = int(k.split()[-1]) if k.startswith("Galerkin") else 0
+        extra = (int(k.split()[-1]) if k.startswith("Galerkin")
+                 else 4 if k.endswith("exact A D") else 0)
         rows.append(dict(base, compared="start", variant=k,
                          iterations=f"{v['iterations']:.2f}",
                          start_relative_residual=f"{v['start_relative_residual_median']:.3g}",
@@ -328,19 +340,20 @@ def main():
               f"after {a.warmup} steps; production {r['production_iterations']:.2f} iterations")
         print(f"the production start reproduced (to 1e-10) in {r['production_start_reproduced']}"
               f" of {r['steps']} steps")
-        print(f"{'start (production hierarchy)':34} {'iterations':>10} {'start residual':>15} "
+        print(f"{'start (production hierarchy)':44} {'iterations':>10} {'start residual':>15} "
               f"{'+ products':>11}")
         for k, v in r["starts"].items():
-            extra = int(k.split()[-1]) if k.startswith("Galerkin") else 0
-            print(f"{k:34} {v['iterations']:10.2f} {v['start_relative_residual_median']:15.2e} "
+            extra = (int(k.split()[-1]) if k.startswith("Galerkin")
+                     else 4 if k.endswith("exact A D") else 0)
+            print(f"{k:44} {v['iterations']:10.2f} {v['start_relative_residual_median']:15.2e} "
                   f"{extra:11d}")
         h = r["hierarchy"]
-        print(f"{'hierarchy kept (production)':34} {h['kept']:10.2f}")
-        print(f"{'hierarchy set up on every step':34} {h['fresh_each_step']:10.2f}")
-        print(f"{'cycle (pyamg, every %d-th system)' % a.every:34} {'iterations':>10} "
+        print(f"{'hierarchy kept (production)':44} {h['kept']:10.2f}")
+        print(f"{'hierarchy set up on every step':44} {h['fresh_each_step']:10.2f}")
+        print(f"{'cycle (pyamg, every %d-th system)' % a.every:44} {'iterations':>10} "
               f"{'passes/cycle':>13} {'passes/solve':>13} {'levels':>7}")
         for k, v in r["cycles"].items():
-            print(f"{k:34} {v['iterations']:10.2f} {v['cycle_passes']:13.2f} "
+            print(f"{k:44} {v['iterations']:10.2f} {v['cycle_passes']:13.2f} "
                   f"{v['solve_passes']:13.1f} {v['levels']:7d}")
         path = OUT / f"ppe_iterations_{angle:g}.json"
         path.write_text(json.dumps(r, indent=1))

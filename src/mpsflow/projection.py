@@ -12,19 +12,19 @@ Comput. Methods Appl. Mech. Engrg. 163 (1998) 193-204):
 
 Here A changes a little from step to step, and A D would cost k matrix products per step.  Each
 correction is stored with the residual it removed, r_j = b_j - A_j x0_j = A_j d_j (to the solve's
-tolerance), so r_j stands for A d_j: the Gram matrix is the symmetric part of D^T R, and the
-projection costs no matrix product, only one pass over the rows with k^2 + k products per row
-and the residual of x0.  Only the start changes; CG still stops at ``ppe_rtol``.
+tolerance), so r_j stands for A d_j: the Gram matrix is the symmetric part of D^T R.  The
+projection then costs one matrix product (the residual of x0) and one pass over the rows with
+k^2 + k products per row.  Only the start changes; CG still stops at ``ppe_rtol``, and the
+study's numbers move in their eighth digit or later (``docs/reliability.md``).
 
-Measured over 300 steps of the 0.2 mm channel after 1000 (``benchmarks/bench_ppe_iterations.py``
-prints it): the last 4 corrections take AMG-CG from 3.71 / 4.57 / 5.67 iterations per step to
-about 2.3 / 3.2 / 4.8 at 2 / 5 / 15 deg; with the exact A D the same to two decimals.
+``benchmarks/bench_ppe_iterations.py`` measures the iterations it saves, and that the exact
+A D would save no more; ``benchmarks/README.md`` quotes it.
 
-The history is per particle (``dhist``, ``rhist``: one column per stored step, a ring: ``state``
+The history is per particle (``dhist``, ``rhist``: one column per stored step, a ring; ``state``
 = [how many are stored, the column the next one goes to]), so it follows the particles through a
-re-sorting and through rows that come and go (a particle without a row stores zeros).  Columns not yet stored are
-zeros, and a zero direction is left out of the projection, so the kernels always sum over all
-``dhist.shape[1]`` columns, a constant of the run.
+re-sorting and through rows that come and go (a particle without a row stores zeros).  Columns
+not yet stored are zeros, and a zero direction is left out of the projection, so the kernels
+always sum over all ``dhist.shape[1]`` columns, a constant of the run.
 """
 from __future__ import annotations
 
@@ -34,7 +34,8 @@ from .jit import cached_kernel, kernel
 from .scheme import PROJECTION_MAX
 
 #: A stored direction whose pivot in the unit-diagonal LDL^T of the Gram matrix falls below this
-#: (its sine to the span of the newer ones, squared) adds nothing and is left out.
+#: (the squared sine of its angle to the span of the columns before it) adds nothing and is left
+#: out.
 PIVOT_MIN = 1e-8
 
 
@@ -130,7 +131,9 @@ _PROJECT1, _PROJECT2, _PROJECT3, _PROJECT4, _PROJECT5, _PROJECT6, _PROJECT7, _PR
 
 @kernel()
 def project(row, dhist, rhist, r0, x):
-    """``_projection_kernel`` for the history's column count; returns its (G / 2, f)."""
+    """``_projection_kernel`` for the history's column count; returns its (G / 2, f).  Chosen
+    by a branch per count: a kernel picked from a table at run time would have to be a
+    first-class function, which numba does not cache."""
     K = dhist.shape[1]
     if K == 1:
         return _PROJECT1(row, dhist, rhist, r0, x)

@@ -135,7 +135,8 @@ class Simulation:
         self._guess_avail = 0
         self._guess_dt = 0.0
         # the corrections of the last solves and the residuals they removed, per particle, that
-        # the start is projected onto (projection.py); _proj_state: [how many are stored, the next column]
+        # the start is projected onto (projection.py); _proj_state: [how many are stored, the
+        # column the next goes to]
         k = s.ppe_projection
         self._dhist, self._rhist = np.zeros((n, k)), np.zeros((n, k))
         self._proj_state = np.zeros(2, dtype=np.int64)
