@@ -78,14 +78,16 @@ def _record(sim, steps, history):
             h = sim._amg.hierarchies[0]
             bnorm = np.linalg.norm(rhs)
             starts = _starts(s, [q[key] for q in past])
+            newest = [(state[1] - 1 - a) % history for a in range(history)]  # ring slots
             for k in (1, 2, 4, 8):
                 x = quad.copy()
                 projection.project_start(x, cols, vals, rhs, by_id,
-                                         np.ascontiguousarray(dhist[:, :k]),
-                                         np.ascontiguousarray(rhist[:, :k]), np.array([k]))
+                                         np.ascontiguousarray(dhist[:, newest[:k]]),
+                                         np.ascontiguousarray(rhist[:, newest[:k]]),
+                                         np.array([k, 0]))
                 starts[f"quadratic + projection, last {k}"] = x
             x = quad.copy()  # the same with the exact A D in place of the stored residuals
-            D = np.ascontiguousarray(dhist[:, :4])
+            D = np.ascontiguousarray(dhist[:, newest[:4]])
             AD = np.zeros_like(D)
             mine = by_id >= 0
             for j in range(4):
