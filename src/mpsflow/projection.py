@@ -15,7 +15,8 @@ correction is stored with the residual it removed, r_j = b_j - A_j x0_j = A_j d_
 tolerance), so r_j stands for A d_j: the Gram matrix is the symmetric part of D^T R.  The
 projection then costs one matrix product (the residual of x0) and one pass over the rows with
 k^2 + k products per row.  Only the start changes; CG still stops at ``ppe_rtol``, and the
-study's numbers move below their printed digits (``docs/reliability.md``, "Determinism").
+paper study's numbers move below their printed digits (``docs/reliability.md``, "Determinism");
+the dam break's splashing front moves more, as it does with ``ppe_rtol`` (``docs/cases.md``).
 
 With Jacobi-CG (the 0.8 and 1 mm grids) the gain depends on the flow: in the channel the count
 falls, in the film it rises a little although the start's residual falls by one to two orders

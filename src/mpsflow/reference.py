@@ -28,9 +28,13 @@ from . import io as _io
 #: tables of measured times: they hold for the host of their runs, so the regression check
 #: leaves them out (``manifest.json`` names the host)
 VOLATILE_TABLES = ("cost.csv",)
+#: columns of measured speed in a physics table (the validation runs' particle-steps per
+#: second): they hold for the host of their runs, so the regression check leaves them out too
+VOLATILE_COLUMNS = ("particle_steps_per_s",)
 #: columns that name a cell (row keys) wherever they appear in a table
 KEY_COLUMNS = ("id", "run", "row", "variant", "normal_gravity_scale", "scheme_dt_max", "L", "case",
-               "comparison", "angle", "spacing", "seed")
+               "comparison", "angle", "spacing", "seed", "preset", "laplacian", "pattern",
+               "gradient", "g_normal")
 
 
 def _sha256(path) -> str:
@@ -144,7 +148,12 @@ def _keyed(df: pd.DataFrame, table: str):
         raise ValueError(f"{table}: no key column (one of {list(KEY_COLUMNS)})")
     out = {}
     for _, row in df.iterrows():
-        out[", ".join(f"{k}={row[k]}" for k in keys)] = row
+        key = ", ".join(f"{k}={row[k]}" for k in keys)
+        if key in out:  # two rows one key would hide one of them from the comparison
+            raise ValueError(f"{table}: two rows have the key {key!r}; the key columns "
+                             f"{keys} do not tell its rows apart (add the column that does "
+                             f"to reference.KEY_COLUMNS)")
+        out[key] = row
     return keys, out
 
 
@@ -187,6 +196,8 @@ def compare(results_dir, reference_dir, rtol: float = 1e-6, atol: float = 0.0) -
                 continue
             new_row = new_rows[key]
             for col, val in ref_row.items():
+                if col in VOLATILE_COLUMNS:
+                    continue
                 if col not in new_row.index:
                     moved.append(Moved(rel, key, col, val, "<missing>"))
                 elif _differs(val, new_row[col], rtol, atol):
