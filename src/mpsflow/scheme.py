@@ -179,11 +179,12 @@ class Scheme(_Options):
       ppe_rtol, ppe_maxiter    CG: relative residual tolerance ||r|| <= rtol ||b||, iteration cap
       ppe_initial_guess  where CG starts: the last pressure ('previous') or its extrapolation in
                          time through the last two ('linear') or three ('quadratic', default)
-                         steps of the same dt; only the iteration count depends on it
+                         steps of the same dt
       ppe_projection     that start moved by its projection onto the corrections the solves of
                          the last ppe_projection steps made (``projection.py``, Fischer 1998;
-                         default 4, 0: the extrapolation alone, at most 8); only the iteration
-                         count depends on it
+                         default 4, 0: the extrapolation alone, at most 8).  Both change the
+                         iteration count, and the results only within what ppe_rtol leaves
+                         (which a splashing flow, the dam break, amplifies: docs/cases.md)
     Free surface (§2.2.2, mixed criterion: both must hold)
       surface_beta_pnd   pnd < beta * n0 (paper 0.97)
       surface_beta_count neighbour count (Eq. 9 weight) < beta * N0 (paper 0.85)
