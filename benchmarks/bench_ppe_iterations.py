@@ -1,11 +1,13 @@
 """What sets the PPE solve's iteration count: its start, its hierarchy's age, and its cycle.
 
-Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme) for ``--warmup`` steps, then
+Runs the paper case (Poiseuille, 0.2 mm, 12 mm box, paper scheme; ``--case``, ``--spacing`` for
+another) for ``--warmup`` steps, then
 records the PPE systems of the next ``--steps`` steps (matrix, source, the production start and
 the pressures of the last steps), and solves each again to the production tolerance
 (||r|| <= ppe_rtol ||b||):
 
-- *start*: the production hierarchy from other starts: the last pressure, its linear, quadratic
+- *start*: the production solver (its hierarchy, or Jacobi-CG on a grid too small for AMG)
+  from other starts: the last pressure, its linear, quadratic
   and cubic extrapolation in time, the quadratic one moved by its projection onto the
   corrections of the last k solves (``mpsflow.projection``; the production start is k =
   ``Scheme.ppe_projection``, 4, and the benchmark checks it reproduces it; and the same with the
@@ -24,10 +26,12 @@ the pressures of the last steps), and solves each again to the production tolera
 
 Prints one table per angle; the figures go to ``benchmarks/ppe_iterations.csv`` (in git: one row
 per host, commit, angle and variant; a rerun on the same host and commit replaces its rows), the
-full record to ``benchmarks/out/ppe_iterations_<angle>.json``.
+full record to ``benchmarks/out/ppe_iterations_<case>_<spacing>_<angle>.json``.  With Jacobi-CG
+only the starts are compared.
 
     python benchmarks/bench_ppe_iterations.py                  # 5 and 15 deg
     python benchmarks/bench_ppe_iterations.py --angle 2 --steps 100
+    python benchmarks/bench_ppe_iterations.py --case falling_film --spacing 0.001 --angle 15
 """
 from __future__ import annotations
 
@@ -39,7 +43,7 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out"
 TABLE = Path(__file__).resolve().parent / "ppe_iterations.csv"
-COLUMNS = ("host", "commit", "date", "angle", "compared", "variant", "iterations",
+COLUMNS = ("host", "commit", "date", "case", "spacing", "angle", "compared", "variant", "iterations",
            "start_relative_residual", "extra_products", "passes_per_cycle", "passes_per_solve")
 
 
@@ -52,7 +56,7 @@ def _record(sim, steps, history):
     import numpy as np
 
     from mpsflow import linsolve, ppe, projection
-    from mpsflow.sparse import ell_to_csr
+    from mpsflow.sparse import ell_to_csr, pcg_ell
 
     rtol, maxiter = sim.scheme.ppe_rtol, sim.scheme.ppe_maxiter
     n = sim.ids.size
@@ -75,7 +79,12 @@ def _record(sim, steps, history):
             key = ppe.row_keys(row, nrow, sim.ids)
             s = dict(cols=cols.copy(), vals=vals.copy(), counts=counts.copy(), b=rhs.copy(),
                      start=start, iterations=it, starts={})
-            h = sim._amg.hierarchies[0]
+            h = None if sim._use_jacobi else sim._amg.hierarchies[0]
+
+            def run(x):  # the production solver from start x: AMG-CG or Jacobi-CG
+                if h is None:
+                    return pcg_ell(cols, vals, rhs, x, rtol, maxiter)[0]
+                return h.run(cols, vals, rhs, x, rtol, maxiter)[0]
             bnorm = np.linalg.norm(rhs)
             starts = _starts(s, [q[key] for q in past])
             newest = [(state[1] - 1 - a) % history for a in range(history)]  # ring slots
@@ -100,11 +109,12 @@ def _record(sim, steps, history):
             s["production_start_reproduced"] = bool(
                 np.abs(mine - start).max() <= 1e-10 * np.abs(start).max())
             for name, x0 in starts.items():
-                its, _ = h.run(cols, vals, rhs, x0.copy(), rtol, maxiter)
+                its = run(x0.copy())
                 s["starts"][name] = (its, float(np.linalg.norm(rhs - _product(s, x0)) / bnorm))
-            s["kept"] = h.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
-            new = linsolve._Hierarchy(key, *ell_to_csr(cols, vals, counts), "rs", 100)
-            s["fresh"] = new.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
+            if h is not None:
+                s["kept"] = run(start.copy())
+                new = linsolve._Hierarchy(key, *ell_to_csr(cols, vals, counts), "rs", 100)
+                s["fresh"] = new.run(cols, vals, rhs, start.copy(), rtol, maxiter)[0]
             systems.append(s)
         r0 = rhs - _product(dict(cols=cols, vals=vals), quad)
         projection.push_correction(sol, quad, r0, by_id, dhist, rhist, state)
@@ -237,15 +247,17 @@ def _cycles(systems, rtol):
     return out
 
 
-def one(angle, warmup, steps, every):
+def one(case, spacing, angle, warmup, steps, every):
     import numpy as np
 
     from mpsflow.scheme import RunParams, Scheme
     from mpsflow.solver import Simulation
 
-    prm = RunParams(case="poiseuille", angle=angle, spacing=0.0002, periodic_length=0.012,
+    prm = RunParams(case=case, angle=angle, spacing=spacing, periodic_length=0.012,
                     t_end=1.0, output_interval=0.01)
-    sim = Simulation(prm, Scheme.from_dict({}))
+    # phase by phase: the same kernels as the fused step, and every solve goes through
+    # _solve_ppe (the fused Jacobi step solves inside one compiled call)
+    sim = Simulation(prm, Scheme.from_dict({}), profile_phases=True)
     dt, _, nsub = sim.choose_dt(0.01)
     sim._bench_dt = (dt, nsub)
     for _ in range(warmup):
@@ -259,9 +271,11 @@ def one(angle, warmup, steps, every):
         starts={k: dict(iterations=float(np.mean([v[0] for v in vs])),
                         start_relative_residual_median=float(np.median([v[1] for v in vs])))
                 for k, vs in starts.items()},
-        hierarchy=dict(kept=float(np.mean([s["kept"] for s in systems])),
-                       fresh_each_step=float(np.mean([s["fresh"] for s in systems]))),
-        cycles=_cycles(systems[::every], sim.scheme.ppe_rtol),
+        solver="jacobi" if sim._use_jacobi else "amg", case=case, spacing=spacing,
+        hierarchy=None if sim._use_jacobi else dict(
+            kept=float(np.mean([s["kept"] for s in systems])),
+            fresh_each_step=float(np.mean([s["fresh"] for s in systems]))),
+        cycles={} if sim._use_jacobi else _cycles(systems[::every], sim.scheme.ppe_rtol),
     )
 
 
@@ -277,7 +291,8 @@ def _product(s, x):
 
 def _table_rows(r):
     """The rows of ``ppe_iterations.csv`` for one angle's result ``r``."""
-    base = dict(host=r["host"], commit=r["commit"], date=r["date"], angle=f"{r['angle']:g}")
+    base = dict(host=r["host"], commit=r["commit"], date=r["date"], case=r["case"],
+                spacing=f"{r['spacing']:g}", angle=f"{r['angle']:g}")
     rows = []
     for k, v in r["starts"].items():
         extra = (int(k.split()[-1]) if k.startswith("Galerkin")
@@ -287,6 +302,8 @@ def _table_rows(r):
                          start_relative_residual=f"{v['start_relative_residual_median']:.3g}",
                          extra_products=str(extra)))
     for k, key in (("kept (production)", "kept"), ("set up on every step", "fresh_each_step")):
+        if r["hierarchy"] is None:  # Jacobi-CG: no hierarchy
+            break
         rows.append(dict(base, compared="hierarchy", variant=k,
                          iterations=f"{r['hierarchy'][key]:.2f}"))
     for k, v in r["cycles"].items():
@@ -304,12 +321,18 @@ def _write_table(new):
 
     from mpsflow.io import write_text_atomic
 
-    keys = {(r["host"], r["commit"], r["angle"]) for r in new}
+    def key(r):  # rows written before the case and spacing columns are the paper case's
+        return (r["host"], r["commit"], r.get("case") or "poiseuille",
+                r.get("spacing") or "0.0002", r["angle"])
+
+    keys = {key(r) for r in new}
     rows = []
     if TABLE.exists():
         with open(TABLE, newline="") as fh:
             rows = [r for r in csv.DictReader(fh)
-                    if (r["host"], r["commit"], r["angle"]) not in keys]
+                    if key(r) not in keys]
+        for r in rows:
+            r["case"], r["spacing"] = r.get("case") or "poiseuille", r.get("spacing") or "0.0002"
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n", restval="")
     w.writeheader()
@@ -321,6 +344,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--angle", type=float, action="append",
                     help="inclination in degrees (repeat; default 5 and 15)")
+    ap.add_argument("--case", default="poiseuille", help="the flow (default: the paper case's)")
+    ap.add_argument("--spacing", type=float, default=0.0002,
+                    help="l0 in m (default 0.0002; below about 400 unknowns the solver is "
+                         "Jacobi-CG, and only the starts are compared)")
     ap.add_argument("--warmup", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=300, help="systems recorded per angle")
     ap.add_argument("--every", type=int, default=10,
@@ -334,15 +361,16 @@ def main():
     print(f"host: {host}")
     OUT.mkdir(exist_ok=True)
     for angle in a.angle or [5.0, 15.0]:
-        r = one(angle, a.warmup, a.steps, a.every)
+        r = one(a.case, a.spacing, angle, a.warmup, a.steps, a.every)
         commit = git_commit()
         r.update(host=host, commit=commit[:12] + ("-dirty" if commit.endswith("-dirty") else ""),
                  date=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
-        print(f"\n0.2 mm channel, {angle:g} deg: {r['steps']} PPE systems of {r['rows']} rows "
+        print(f"\n{a.case}, {a.spacing * 1e3:g} mm, {angle:g} deg, {r['solver']}-CG: {r['steps']} "
+              f"PPE systems of {r['rows']} rows "
               f"after {a.warmup} steps; production {r['production_iterations']:.2f} iterations")
         print(f"the production start reproduced (to 1e-10) in {r['production_start_reproduced']}"
               f" of {r['steps']} steps")
-        print(f"{'start (production hierarchy)':44} {'iterations':>10} {'start residual':>15} "
+        print(f"{'start (production solver)':44} {'iterations':>10} {'start residual':>15} "
               f"{'+ products':>11}")
         for k, v in r["starts"].items():
             extra = (int(k.split()[-1]) if k.startswith("Galerkin")
@@ -350,14 +378,15 @@ def main():
             print(f"{k:44} {v['iterations']:10.2f} {v['start_relative_residual_median']:15.2e} "
                   f"{extra:11d}")
         h = r["hierarchy"]
-        print(f"{'hierarchy kept (production)':44} {h['kept']:10.2f}")
-        print(f"{'hierarchy set up on every step':44} {h['fresh_each_step']:10.2f}")
-        print(f"{'cycle (pyamg, every %d-th system)' % a.every:44} {'iterations':>10} "
-              f"{'passes/cycle':>13} {'passes/solve':>13} {'levels':>7}")
+        if h is not None:
+            print(f"{'hierarchy kept (production)':44} {h['kept']:10.2f}")
+            print(f"{'hierarchy set up on every step':44} {h['fresh_each_step']:10.2f}")
+            print(f"{'cycle (pyamg, every %d-th system)' % a.every:44} {'iterations':>10} "
+                  f"{'passes/cycle':>13} {'passes/solve':>13} {'levels':>7}")
         for k, v in r["cycles"].items():
             print(f"{k:44} {v['iterations']:10.2f} {v['cycle_passes']:13.2f} "
                   f"{v['solve_passes']:13.1f} {v['levels']:7d}")
-        path = OUT / f"ppe_iterations_{angle:g}.json"
+        path = OUT / f"ppe_iterations_{a.case}_{a.spacing:g}_{angle:g}.json"
         path.write_text(json.dumps(r, indent=1))
         _write_table(_table_rows(r))
         print(f"written {path} and {TABLE}")
