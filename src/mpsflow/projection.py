@@ -19,9 +19,9 @@ paper study's numbers move below their printed digits (``docs/reliability.md``, 
 the dam break's splashing front moves more, as it does with ``ppe_rtol`` (``docs/cases.md``).
 
 With Jacobi-CG (the 0.8 and 1 mm grids) the gain depends on the flow: in the channel the count
-falls, in the film it rises a little although the start's residual falls by one to two orders
-of magnitude there too: Jacobi-CG's count follows the slowest modes of the error, which the
-projection leaves.
+mostly falls, in the film it rises a little although the start's residual falls by one to two
+orders of magnitude there too: Jacobi-CG's count follows the slowest modes of the error, which
+the projection leaves (``bench_ppe_iterations.py --case falling_film --spacing 0.001``).
 
 ``benchmarks/bench_ppe_iterations.py`` measures the iterations it saves, and that the exact
 A D would save no more; ``benchmarks/README.md`` quotes it.
