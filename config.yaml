@@ -136,6 +136,9 @@ validation:
     t_end: 0.3               # s: T = t sqrt(2g/a) = 3.5, past the T <= 3 of the comparison
     output_interval: 0.005
     snapshot_interval: 0.1
+    # the front is one particle of a splashing surge: each run once more at tighter PPE
+    # tolerances, and the table gives each result's spread over the three (docs/cases.md)
+    twins: [{ppe_rtol: 1.0e-9}, {ppe_rtol: 1.0e-10}]
     # Koshizuka's collision model: without it the paper scheme puts a particle through the
     # bottom wall at t = 0.21 s (a/20).  gradient pmin (the paper's) for the consistent preset
     # too: with its corrected gradient a particle of the thin front goes through the bottom

@@ -6,6 +6,7 @@ import pytest
 import yaml
 
 from mpsflow import study
+from mpsflow.scheme import Scheme
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow" / "schemas" / "config.schema.yaml"
@@ -113,6 +114,11 @@ def test_validation_runs_of_the_default_config():
     assert opts["nu"] == 1e-6 and opts["case_options"]["a"] == 0.146 and opts["t_end"] == 0.3
     assert study.validation_scheme(cfg, "dam_break", "consistent")["collision"] is True
     assert study.validation_snapshot_interval(cfg, "couette") is None
+    twins = study.validation_twins(cfg, "dam_break")
+    assert twins and all(set(w) <= set(Scheme().to_dict()) for w in twins)
+    assert study.validation_twins(cfg, "couette") == []
+    assert study.validation_twin_runs(cfg) == [(c, p, s, k) for c, p, s in runs
+                                               if c == "dam_break" for k in range(len(twins))]
 
 
 @pytest.mark.parametrize("overrides,expect", [
@@ -135,6 +141,10 @@ def test_validation_runs_of_the_default_config():
      "config key 'validation.dam_break.snapshot_interval'"),
     ({"validation": {"dam_break": {"scheme": {"collision": "maybe"}}}},
      "config key 'validation.dam_break.scheme': collision='maybe' must be of type bool"),
+    ({"validation": {"dam_break": {"twins": [{"ppe_rtol": 2.0}]}}},
+     "config key 'validation.dam_break.twins[0]': ppe_rtol=2.0 must lie in (0.0, 1.0)"),
+    ({"validation": {"dam_break": {"twins": [{"ppe_rtoll": 1e-9}]}}},
+     "config key 'validation.dam_break.twins[0]'"),
 ])
 def test_validation_problems_name_the_key(overrides, expect):
     problems = study.config_problems(resolved(overrides))

@@ -51,3 +51,32 @@ def test_a_duplicated_run_is_refused():
     run = _couette_run(1e-3)
     with pytest.raises(ValueError, match="duplicate run couette, preset paper, spacing 0.001"):
         validation.collect([("couette", "paper", 1e-3, run), ("couette", "paper", 1e-3, run)])
+
+
+def test_twins_give_each_result_its_spread():
+    """A run and two twins (1 % and 2 % too fast): each floating-point result of the table gets
+    a ``_spread`` (max - min over the three), time series and profiles none; a twin without its
+    run, or the same twin twice, is refused."""
+    main, tw1, tw2 = (_couette_run(1e-3, s) for s in (1.0, 1.01, 1.02))
+    ds = validation.collect([("couette", "paper", 1e-3, main)],
+                            twins=[("couette", "paper", 1e-3, 0, tw1),
+                                   ("couette", "paper", 1e-3, 1, tw2)])
+    f = validation.flow(ds, "couette")
+    alone = [validation.flow(validation.collect([("couette", "paper", 1e-3, r)]), "couette")
+             for r in (main, tw1, tw2)]
+    got = float(f["steady_error_pct_spread"].sel(preset="paper", spacing=1e-3))
+    vals = [float(a["steady_error_pct"].sel(preset="paper", spacing=1e-3)) for a in alone]
+    assert got == pytest.approx(max(vals) - min(vals), rel=1e-12) and got > 0
+    assert f["transient_error_pct_spread"].dims == ("preset", "spacing", "t_transient")
+    assert {v for v in f.data_vars if v.endswith("_spread")} == {  # not of series, profiles
+        "steady_error_pct_spread", "transient_error_pct_spread"}
+    assert ds.attrs["n_runs"] == 3
+    assert "steady_error_pct_spread" in validation.table(ds, "couette").columns
+    with pytest.raises(ValueError, match="twin of couette, preset consistent, spacing 0.001 "
+                                         "without its run"):
+        validation.collect([("couette", "paper", 1e-3, main)],
+                           twins=[("couette", "consistent", 1e-3, 0, tw1)])
+    with pytest.raises(ValueError, match="duplicate twin 0 of couette"):
+        validation.collect([("couette", "paper", 1e-3, main)],
+                           twins=[("couette", "paper", 1e-3, 0, tw1),
+                                  ("couette", "paper", 1e-3, 0, tw2)])

@@ -15,7 +15,9 @@ Sweeps (each a list of tuples):
 * ``normal_gravity_runs``: the ablation runs the normal-gravity claims rest on;
 * ``scheme_study_runs``: a variant on the main grid with the main timing;
 * ``L_study_runs``: variant x L x case x angle x spacing;
-* ``validation_runs``: case x preset x spacing, the flows beyond the paper (``validation``).
+* ``validation_runs``: case x preset x spacing, the flows beyond the paper (``validation``);
+  ``validation_twin_runs``: the same with each of a case's ``twins`` (Scheme options over the
+  run's), whose spread the collection reports.
 """
 from __future__ import annotations
 
@@ -150,7 +152,7 @@ def run_options(cfg, case, angle, spacing, extra=None, timing=None) -> dict:
 
 VALIDATION_TIMING = ("t_end", "output_interval")
 #: keys of a validation case block that are not the case's parameters
-VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval", "scheme")
+VALIDATION_KEYS = VALIDATION_TIMING + ("spacings", "snapshot_interval", "scheme", "twins")
 #: RunParams options a validation case block may set over ``physics`` (e.g. the dam break's nu)
 VALIDATION_RUN_KEYS = ("nu", "rho", "g")
 
@@ -183,6 +185,19 @@ def validation_scheme(cfg, case, preset) -> dict:
     ``scheme`` (e.g. the dam break's collision model)."""
     own = (cfg["validation"].get(case) or {}).get("scheme", {})
     return {**PRESETS[preset], **cfg["scheme"], **own}
+
+
+def validation_twins(cfg, case) -> list[dict]:
+    """``validation.{case}.twins``: Scheme options laid over a run's, one more run of every
+    preset and spacing each; the collection reports the spread of each result over a run and
+    its twins (``validation.collect``), how far perturbations the solver allows move it."""
+    return list((cfg["validation"].get(case) or {}).get("twins", []))
+
+
+def validation_twin_runs(cfg):
+    """(case, preset, spacing, twin index) of every twin run of the validation target."""
+    return [(c, p, s, k) for c, p, s in validation_runs(cfg)
+            for k in range(len(validation_twins(cfg, c)))]
 
 
 def validation_snapshot_interval(cfg, case):
@@ -225,6 +240,16 @@ def validation_problems(cfg) -> list[str]:
         except ConfigError as err:
             out.append(f"config key 'validation.{case}.scheme': {err}")
             continue
+        twins = (v.get(case) or {}).get("twins", [])
+        if not isinstance(twins, list) or not all(isinstance(w, dict) and w for w in twins):
+            out.append(f"config key 'validation.{case}.twins': {twins!r} must be a list of "
+                       f"non-empty mappings of Scheme options (one twin run each)")
+            continue
+        for k, twin in enumerate(twins):
+            try:
+                Scheme.from_dict({**cfg["scheme"], **own_scheme, **twin})
+            except ConfigError as err:
+                out.append(f"config key 'validation.{case}.twins[{k}]': {err}")
         spacings = (v.get(case) or {}).get("spacings", v["spacings"])
         if not isinstance(spacings, list) or not spacings:
             out.append(f"config key 'validation.{case}.spacings': {spacings!r} must be a "

@@ -8,6 +8,7 @@ preset and spacing, its scalars as columns) and ``Case.plot`` its figure.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Iterable
 
@@ -59,22 +60,66 @@ def _over_preset(run, preset) -> str:
     return " ".join(diff)
 
 
-def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict | None = None
-            ) -> xr.Dataset:
-    """``entries``: (case, preset, spacing, run dataset).  Returns the stacked analyses of every
-    flow (see the module docstring); a duplicated (case, preset, spacing) is an error."""
+#: results whose spread over a run's twins means nothing (a measured speed)
+NO_SPREAD = ("particle_steps_per_s",)
+
+
+def _spread(main: xr.Dataset, twins: list[xr.Dataset], case: str) -> xr.Dataset:
+    """``{var}_spread``: max - min of each floating-point result of a table (dims preset x
+    spacing, and at most one short dimension) over the run and its twins."""
+    pre = f"{case}_"
+    out = {}
+    for v, da in main.data_vars.items():
+        extra = [d[len(pre):] for d in da.dims if d not in VALIDATION_DIMS]
+        if (da.dtype.kind != "f" or v[len(pre):] in NO_SPREAD or len(extra) > 1
+                or (extra and extra[0] not in SHORT_DIMS)):
+            continue
+        stack = xr.concat([da] + [w[v] for w in twins], dim="member", join="outer")
+        out[f"{v}_spread"] = (stack.max("member") - stack.min("member")).assign_attrs(
+            units=da.attrs.get("units", ""), long_name=f"spread (max - min) of {v} over the "
+            f"run and its {len(twins)} twin(s) (their options: the attribute 'twins')")
+    return xr.Dataset(out)
+
+
+def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict | None = None,
+            twins: Iterable[tuple[str, str, float, int, xr.Dataset]] = ()) -> xr.Dataset:
+    """``entries``: (case, preset, spacing, run dataset); ``twins``: (case, preset, spacing,
+    twin index, run dataset) of the cases' twin runs (``study.validation_twin_runs``).  Returns
+    the stacked analyses of every flow (see the module docstring), with each result's spread
+    over a run and its twins where it has some; a duplicated run is an error, and so is a twin
+    without its run."""
+    twins = list(twins)
+    twin_runs: dict[tuple, dict] = {}
+    for case, preset, spacing, k, run in twins:
+        key = (case, preset, float(spacing))
+        if k in twin_runs.setdefault(key, {}):
+            raise ValueError(f"duplicate twin {k} of {case}, preset {preset}, spacing "
+                             f"{spacing:g}")
+        twin_runs[key][k] = run
     by_case: dict[str, dict] = {}
     commits, hosts = set(), set()
-    for case, preset, spacing, run in entries:
+
+    def analysed(case, preset, spacing, run):
         commits.add(str(run.attrs.get("git_commit", "unknown")))
         hosts.add(str(run.attrs.get("host", "unknown")))
+        res = get(case).analyse(run).assign(scheme_over_preset=((), _over_preset(run, preset), {
+            "long_name": "scheme options of the run that differ from its preset's"}))
+        return _own_dims(res, case).expand_dims(preset=[preset], spacing=[float(spacing)])
+
+    for case, preset, spacing, run in entries:
         key = (preset, float(spacing))
         cell = by_case.setdefault(case, {})
         if key in cell:
             raise ValueError(f"duplicate run {case}, preset {preset}, spacing {spacing:g}")
-        res = get(case).analyse(run).assign(scheme_over_preset=((), _over_preset(run, preset), {
-            "long_name": "scheme options of the run that differ from its preset's"}))
-        cell[key] = _own_dims(res, case).expand_dims(preset=[preset], spacing=[float(spacing)])
+        cell[key] = analysed(case, preset, spacing, run)
+        mine = twin_runs.pop((case, preset, float(spacing)), {})
+        if mine:
+            others = [analysed(case, preset, spacing, mine[k]) for k in sorted(mine)]
+            cell[key] = xr.merge([cell[key], _spread(cell[key], others, case)],
+                                 combine_attrs="override")
+    if twin_runs:
+        case, preset, spacing = next(iter(twin_runs))
+        raise ValueError(f"twin of {case}, preset {preset}, spacing {spacing:g} without its run")
     blocks = []
     for case, cells in by_case.items():
         presets = list(dict.fromkeys(k[0] for k in cells))
@@ -93,7 +138,10 @@ def collect(entries: Iterable[tuple[str, str, float, xr.Dataset]], config: dict 
     ds.attrs.update(_io.provenance(config or {}))
     ds.attrs["title"] = "mpsflow validation: flows beyond the paper against their references"
     ds.attrs["cases"] = " ".join(by_case)
-    ds.attrs["n_runs"] = sum(len(cells) for cells in by_case.values())
+    ds.attrs["n_runs"] = sum(len(cells) for cells in by_case.values()) + len(twins)
+    if config and "validation" in config:
+        ds.attrs["twins"] = json.dumps({c: (config["validation"].get(c) or {}).get("twins", [])
+                                        for c in by_case}, sort_keys=True)
     ds.attrs["run_git_commits"] = " ".join(sorted(commits))
     ds.attrs["run_hosts"] = "; ".join(sorted(hosts))
     return ds

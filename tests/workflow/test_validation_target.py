@@ -18,7 +18,8 @@ TINY = {
     "resting_layer": {"H": 0.006, "t_end": 0.02, "output_interval": 0.01},
     "dam_break": {"a": 0.05, "tank_width": 0.2, "tank_height": 0.15, "nu": 1.0e-6,
                   "spacings": [0.01], "t_end": 0.05, "output_interval": 0.01,
-                  "snapshot_interval": 0.05, "scheme": {"collision": True, "gradient": "pmin"}},
+                  "snapshot_interval": 0.05, "scheme": {"collision": True, "gradient": "pmin"},
+                  "twins": [{"ppe_rtol": 1.0e-9}]},
 }
 
 
@@ -44,9 +45,15 @@ def test_runs_collection_tables_and_figures(validation_results):
                               ("dam_break", "0.01")):
             assert (wd / f"results/validation/runs/{preset}/{case}/dx{spacing}.nc").exists()
             assert (wd / f"logs/validation/simulate/{preset}/{case}/dx{spacing}.log").exists()
+        # the dam break's twin (a tighter ppe_rtol) and the spread it gives
+        assert (wd / f"results/validation/twins/{preset}/dam_break/dx0.01/twin0.nc").exists()
+    with xr.open_dataset(wd / "results/validation/twins/paper/dam_break/dx0.01/twin0.nc") as tw:
+        assert '"ppe_rtol": 1e-09' in tw.attrs["config"]
     with xr.open_dataset(wd / "results/validation.nc") as ds:
         assert ds.attrs["cases"].split() == TINY["cases"]
-        assert ds.attrs["n_runs"] == 6
+        assert ds.attrs["n_runs"] == 6 + 2
+        assert "dam_break_Z_error_rms_spread" in ds and "couette_steady_error_pct_spread" not in ds
+        assert "dam_break_particle_steps_per_s_spread" not in ds
         assert ds.attrs["run_git_commits"] and ds.attrs["run_hosts"]
         assert list(ds["preset"].values) == TINY["presets"]
         unexplained = [v for v in ds.variables if not ds[v].attrs.get("long_name")]
@@ -54,6 +61,9 @@ def test_runs_collection_tables_and_figures(validation_results):
     for case in TINY["cases"]:
         df = pd.read_csv(wd / f"results/tables/validation_{case}.csv")
         assert list(df["preset"]) == TINY["presets"]
+        spread = [c for c in df.columns if "_spread" in c]
+        assert bool(spread) == (case == "dam_break")
+        assert (df[spread] >= 0).all().all()
         assert (wd / f"results/figures/validation_{case}.png").stat().st_size > 5000
 
 

@@ -307,9 +307,10 @@ VALIDATION_SHELL = (
 )
 
 
-def validation_params():
+def validation_params(twin=False):
     """The params of a validation run: its case block's timing, and ``--set`` options of the
-    physics, the case's own parameters and ``scheme`` (over the preset)."""
+    physics, the case's own parameters and ``scheme`` (over the preset); with ``twin``, those
+    of its twin ``{k}`` on top (``validation.{case}.twins``)."""
 
     def opts(w):
         return study.validation_options(config, w.case, w.spacing)
@@ -320,6 +321,8 @@ def validation_params():
         pairs.update(o.get("case_options", {}))
         pairs.update(config["scheme"])
         pairs.update((config["validation"].get(w.case) or {}).get("scheme", {}))
+        if twin:
+            pairs.update(study.validation_twins(config, w.case)[int(w.k)])
         return " ".join(f"--set {shlex.quote(f'{k}={v}')}" for k, v in sorted(pairs.items()))
 
     def snapshots(w):
@@ -334,6 +337,11 @@ def validation_params():
 def validation_run_paths(wildcards=None):
     return [f"results/validation/runs/{p}/{c}/dx{fmt(s)}.nc"
             for c, p, s in study.validation_runs(config)]
+
+
+def validation_twin_paths(wildcards=None):
+    return [f"results/validation/twins/{p}/{c}/dx{fmt(s)}/twin{k}.nc"
+            for c, p, s, k in study.validation_twin_runs(config)]
 
 
 def validation_outputs():

@@ -379,9 +379,17 @@ properties:
     additionalProperties:
       description: >
         one case's block: its parameters, t_end, output_interval, and optionally nu / rho / g
-        over physics, its own spacings, a snapshot_interval and scheme options (checked by the
-        case)
+        over physics, its own spacings, a snapshot_interval, scheme options and twins (checked
+        by the case)
       type: object
+      properties:
+        twins:
+          description: >
+            Scheme options laid over the runs' own, one more run of every preset and spacing
+            each (e.g. a tighter ppe_rtol); the validation table gives each result's spread
+            over a run and its twins
+          type: array
+          items: {type: object, minProperties: 1}
       additionalProperties:
         type: [number, array, object]
         items: {type: number, exclusiveMinimum: 0}
