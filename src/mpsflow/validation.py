@@ -66,7 +66,8 @@ NO_SPREAD = ("particle_steps_per_s",)
 
 def _spread(main: xr.Dataset, twins: list[xr.Dataset], case: str) -> xr.Dataset:
     """``{var}_spread``: max - min of each floating-point result of a table (dims preset x
-    spacing, and at most one short dimension) over the run and its twins."""
+    spacing, and at most one short dimension) over the run and its twins (counts, integers,
+    have none)."""
     pre = f"{case}_"
     out = {}
     for v, da in main.data_vars.items():

@@ -127,11 +127,11 @@ def _analyse_series(run: xr.Dataset) -> xr.Dataset:
         Z_error_max=("column", worst, {"units": "1", "long_name": f"max |Z - Z_exp|, T <= {T_MAX:g}"}),
         Z_points=("column", npts, {"units": "1", "long_name": "data points of the column "
                                    f"compared (T <= {T_MAX:g} and within the run)"}),
-        n_outside_max=((), float(np.max(run["n_outside"].values)), {
+        n_outside_max=((), int(np.max(run["n_outside"].values)), {
             "units": "1", "long_name": "most fluid particles outside the tank at one output"}),
-        n_particles=((), float(run.attrs["n_fluid"] + run.attrs["n_wall"] + run.attrs["n_dummy"]),
+        n_particles=((), int(run.attrs["n_fluid"] + run.attrs["n_wall"] + run.attrs["n_dummy"]),
                      {"units": "1", "long_name": "particles (fluid, wall and dummy)"}),
-        steps=((), float(run.attrs["steps"]), {"units": "1", "long_name": "time steps"}),
+        steps=((), int(run.attrs["steps"]), {"units": "1", "long_name": "time steps"}),
         particle_steps_per_s=((), float(run.attrs.get("particle_steps_per_s", np.nan)), {
             "units": "s-1", "long_name": "particle-steps per wall-clock second of the run"})),
         coords=dict(time=t, column=[f"a={s:g}in" for s in sizes]))
