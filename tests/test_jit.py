@@ -255,7 +255,7 @@ def gathers(fn, sig):
 
 print(json.dumps({
     "control": gathers(reassociated, (m2i, m2f, f1, f1, f1)),
-    "residual": gathers(linsolve._ell_residual, (m2i, m2f, f1, f1, f1)),
+    "residual": gathers(sparse.ell_residual, (m2i, m2f, f1, f1, f1)),
     "smoother": gathers(linsolve._gs, (m2i, m2f, f1, f1, f1, t.boolean)),
     "product": gathers(sparse.ell_product_exact, (m2i, m2f, f1, f1)),
     "csr product": gathers(sparse.csr_product, (l1, i1, f1, f1, f1)),

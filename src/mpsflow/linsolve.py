@@ -27,17 +27,8 @@ import numpy as np
 from scipy.sparse import diags as sp_diags
 
 from .jit import kernel
-from .sparse import csr_product, csr_to_ell, dot, ell_product_exact, ell_to_csr, pcg_ell
-
-
-@kernel()
-def _ell_residual(cols, vals, x, b, out):
-    n, width = cols.shape
-    for i in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[i, k] * x[np.uint64(cols[i, k])]
-        out[i] = b[i] - s
+from .sparse import (csr_product, csr_to_ell, dot, ell_product_exact, ell_residual, ell_to_csr,
+                     pcg_ell)
 
 
 @kernel(inline="always")
@@ -137,7 +128,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
             z[a] = s
         return
     _gs(cols0, vals0, inv0, z, r, True)
-    _ell_residual(cols0, vals0, z, r, res0)
+    ell_residual(cols0, vals0, z, r, res0)
     csr_product(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
     for l in range(nc - 1):  # coarse levels above the coarsest
         cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
@@ -146,7 +137,7 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         rr = rs[voff[l]:voff[l + 1]]
         x[:] = 0.0
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, b, True)
-        _ell_residual(cols, vals, x, b, rr)
+        ell_residual(cols, vals, x, b, rr)
         csr_product(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
               bs[voff[l + 1]:voff[l + 2]])
     b = bs[voff[nc - 1]:voff[nc]]
@@ -182,7 +173,7 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
         return 0, 0.0
     cols, vals = fine[0], fine[1]
     r = np.empty(n)
-    _ell_residual(cols, vals, x, b, r)
+    ell_residual(cols, vals, x, b, r)
     rnorm = np.sqrt(dot(r, r))
     if rnorm <= rtol * bnorm:
         return 0, rnorm / bnorm

@@ -38,6 +38,7 @@ import numpy as np
 
 from .jit import cached_kernel, kernel
 from .scheme import PROJECTION_MAX
+from .sparse import ell_residual
 
 #: A stored direction whose pivot in the unit-diagonal LDL^T of the Gram matrix falls below this
 #: (the squared sine of its angle to the span of the columns before it) adds nothing and is left
@@ -171,12 +172,7 @@ def project_start(x, cols, vals, b, row, dhist, rhist, state):
         return np.zeros(0), np.zeros(0)
     x0 = x.copy()
     r0 = np.empty(nrow)
-    width = cols.shape[1]
-    for r in range(nrow):
-        s = 0.0
-        for k in range(width):
-            s += vals[r, k] * x[np.uint64(cols[r, k])]
-        r0[r] = b[r] - s
+    ell_residual(cols, vals, x, b, r0)
     if state[0] > 0:
         project(row, dhist, rhist, r0, x)
     return x0, r0

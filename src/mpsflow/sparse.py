@@ -101,6 +101,17 @@ def ell_product_exact(cols, vals, xv, out):
 
 
 @kernel()
+def ell_residual(cols, vals, x, b, out):
+    """out = b - A x on ELL rows, each row's sum in its stored order (``ell_product_exact``)."""
+    n, width = cols.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(width):
+            s += vals[i, k] * x[np.uint64(cols[i, k])]
+        out[i] = b[i] - s
+
+
+@kernel()
 def dot(a, b):
     """a . b summed in index order (the same bits on any machine and thread count)."""
     s = 0.0
