@@ -142,7 +142,7 @@ def main():
     print(f"  iterations {out['it'][0]}, relative residual {out['it'][1]:.2e}")
     if not s._use_jacobi and s._amg.hierarchies:
         h = s._amg.hierarchies[0]
-        fine = (cols, vals, 1.0 / vals[:, 0], *h._P0, *h._R0, np.empty(nrow))
+        fine = h.fine_level(cols, vals)
         z = np.empty(nrow)
         timed(f"  one V-cycle ({h.levels} levels)",
               lambda: linsolve._vcycle(fine, h.lv, h.coarse_inv, rhs, z))
@@ -152,7 +152,7 @@ def main():
         for label, drop in (("  one V-cycle, fresh hierarchy", linsolve.COARSE_DROP),
                             ("  the same, levels not thinned", 0.0)):
             hf = linsolve._Hierarchy(key, *csr, "rs", s._amg.max_coarse, coarse_drop=drop)
-            fine_f = (cols, vals, 1.0 / vals[:, 0], *hf._P0, *hf._R0, np.empty(nrow))
+            fine_f = hf.fine_level(cols, vals)
             timed(label, lambda: linsolve._vcycle(fine_f, hf.lv, hf.coarse_inv, rhs, z))
     b = s._buf
     timed("correction", lambda: stepper.correct(out["x"], row, pairs, P, G, L, O, S, W),

@@ -234,7 +234,7 @@ from numba import njit, types as t
 from mpsflow import linsolve, sparse
 
 m2i, m2f = t.Array(t.int32, 2, "C"), t.Array(t.float64, 2, "C")
-f1, i1, l1 = t.Array(t.float64, 1, "C"), t.Array(t.int32, 1, "C"), t.Array(t.int64, 1, "C")
+f1 = t.Array(t.float64, 1, "C")
 
 
 @njit(fastmath=True)
@@ -258,16 +258,17 @@ print(json.dumps({
     "residual": gathers(sparse.ell_residual, (m2i, m2f, f1, f1, f1)),
     "smoother": gathers(linsolve._gs, (m2i, m2f, f1, f1, f1, t.boolean)),
     "product": gathers(sparse.ell_product_exact, (m2i, m2f, f1, f1)),
-    "csr product": gathers(sparse.csr_product, (l1, i1, f1, f1, f1)),
+    "product and add": gathers(sparse.ell_product_add, (m2i, m2f, f1, f1)),
+    "product and dot": gathers(sparse.ell_product_dot, (m2i, m2f, f1, f1)),
 }))
 """
 
 
 @pytest.mark.parametrize("cpu", ["icelake-server", "znver4"])
 def test_v_cycle_kernels_have_no_gathers_on_an_avx512_target(cpu, tmp_path):
-    """The V-cycle's smoother and residual and the CG product, compiled (not run) for an
-    AVX-512 processor: scalar row sums, no gather instruction; the same residual compiled with
-    fastmath does gather there (the control: the target does have them)."""
+    """The V-cycle's smoother, residual and transfers and the CG product, compiled (not run)
+    for an AVX-512 processor: scalar row sums, no gather instruction; the same residual compiled
+    with fastmath does gather there (the control: the target does have them)."""
     env = dict(os.environ, NUMBA_CPU_NAME=cpu, NUMBA_CPU_FEATURES="",
                NUMBA_CACHE_DIR=str(tmp_path), NUMBA_NUM_THREADS="1")
     res = subprocess.run([sys.executable, "-c", _ASM], env=env, capture_output=True, text=True,

@@ -194,7 +194,7 @@ def test_thinned_hierarchy_stores_fewer_coarse_entries_for_the_same_iterations(p
     assert its[linsolve.COARSE_DROP] <= its[0.0], its
     assert entries[linsolve.COARSE_DROP] < 0.7 * entries[0.0], entries
     cols, vals = sparse.csr_to_ell(ip, ind, dat)
-    fine = (cols, vals, 1.0 / vals[:, 0], *h._P0, *h._R0, np.empty(nrow))
+    fine = h.fine_level(cols, vals)
     rng = np.random.default_rng(5)
     u, v = rng.normal(size=nrow), rng.normal(size=nrow)
     Mu, Mv = np.empty(nrow), np.empty(nrow)

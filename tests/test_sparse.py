@@ -62,6 +62,52 @@ def test_ell_products_are_the_csr_product():
     np.testing.assert_allclose(ref, A @ x, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
 
 
+def test_fused_products_are_the_product_then_the_sum_or_dot():
+    """``ell_product_add`` is the product added to ``out``, ``ell_product_dot`` the product and
+    ``dot(x, A x)``: each to the last bit."""
+    A = _random_spd(90, 0.1, seed=4)
+    cols, vals = sparse.csr_to_ell(*_diag_first_csr(A))
+    rng = np.random.default_rng(5)
+    x, base = rng.standard_normal(90), rng.standard_normal(90)
+    prod = np.empty(90)
+    sparse.ell_product_exact(cols, vals, x, prod)
+    added = base.copy()
+    sparse.ell_product_add(cols, vals, x, added)
+    assert np.array_equal(added, base + prod)
+    fused = np.empty(90)
+    d = sparse.ell_product_dot(cols, vals, x, fused)
+    assert np.array_equal(fused, prod) and d == sparse.dot(x, prod)
+
+
+def test_rectangular_ell_is_the_csr_product_to_the_last_bit():
+    """A prolongator-like matrix (90 x 30, rows of 0-5 entries, some empty): its ELL form pads
+    with column 0 and value 0, and its product is the CSR product's bits."""
+    rng = np.random.default_rng(6)
+    keep = np.ones(90)
+    keep[::7] = 0.0  # empty rows
+    P = (sp.diags(keep) @ sp.random(90, 30, density=0.06, random_state=rng)).tocsr()
+    P.eliminate_zeros()
+    P.sort_indices()
+    ip, ind, dat = P.indptr.astype(np.int64), P.indices.astype(np.int32), P.data
+    counts = np.diff(ip)
+    assert counts.min() == 0
+    cols, vals = sparse.csr_to_ell_rect(ip, ind, dat)
+    assert cols.shape == (90, counts.max())
+    for r in range(90):
+        assert np.array_equal(cols[r, :counts[r]], ind[ip[r]:ip[r + 1]])
+        assert np.all(cols[r, counts[r]:] == 0) and np.all(vals[r, counts[r]:] == 0.0)
+    for shape in ((30,), (90,)):  # P x and P^T y
+        M = P if shape == (30,) else P.T.tocsr()
+        c, v = (cols, vals) if shape == (30,) else sparse.csr_to_ell_rect(
+            M.indptr.astype(np.int64), M.indices.astype(np.int32), M.data)
+        x = rng.standard_normal(shape)
+        ref, ell = np.empty(M.shape[0]), np.empty(M.shape[0])
+        sparse.csr_product(M.indptr.astype(np.int64), M.indices.astype(np.int32), M.data, x,
+                           ref)
+        sparse.ell_product_exact(c, v, x, ell)
+        assert np.array_equal(ell, ref)
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_pcg_solves_a_random_spd_system_like_scipy(seed):
     """Jacobi-CG on a random SPD system: the relative residual it reports is the true one and

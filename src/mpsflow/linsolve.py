@@ -3,8 +3,9 @@
 The multigrid hierarchy (C/F splitting or aggregates, prolongators, coarse matrices) comes from
 pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND_PASS``; or
 smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
-sparse passes and no Python; the level matrices are held in ELL form (fixed-width rows) for
-the smoother and the residuals.  Every row sum runs in its stored order with IEEE rounding (no
+sparse passes and no Python; the level matrices and the transfers between them are held in ELL
+form (fixed-width rows: no row pointers, and the transfers' rows of 1-11 entries cost a third
+less than in CSR), and CG's product sums its step length's denominator in the same pass.  Every row sum runs in its stored order with IEEE rounding (no
 ``fastmath``: ``jit.kernel``), so the loops compile to the same scalar code, and give the same
 bits, on every x86 processor.  The PPE matrix changes a little every step while its unknowns
 stay the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
@@ -34,8 +35,8 @@ import numpy as np
 from scipy.sparse import diags as sp_diags
 
 from .jit import kernel
-from .sparse import (csr_product, csr_to_ell, dot, ell_product_exact, ell_residual, ell_to_csr,
-                     pcg_ell)
+from .sparse import (csr_to_ell, csr_to_ell_rect, dot, ell_product_add, ell_product_dot,
+                     ell_product_exact, ell_residual, ell_to_csr, pcg_ell)
 
 
 @kernel(inline="always")
@@ -105,25 +106,26 @@ def diag_first(A):
 
 
 @kernel(inline="always")
-def _level_matrix(ecols, evals, eoff, ewidth, voff, l):
-    """The ELL (cols, vals) views of packed coarse level l."""
-    n = voff[l + 1] - voff[l]
-    w = ewidth[l]
-    return (ecols[eoff[l]:eoff[l + 1]].reshape((n, w)),
-            evals[eoff[l]:eoff[l + 1]].reshape((n, w)))
+def _packed(cols, vals, off, width, l):
+    """The ELL (cols, vals) views of the l-th matrix packed in the flat ``cols``, ``vals``
+    (entries ``off[l]:off[l + 1]``, rows of ``width[l]``)."""
+    w = width[l]
+    n = (off[l + 1] - off[l]) // w
+    return (cols[off[l]:off[l + 1]].reshape((n, w)), vals[off[l]:off[l + 1]].reshape((n, w)))
 
 
 @kernel()
 def _vcycle(fine, lv, coarse_inv, r, z):
     """z = M^-1 r with one symmetric V(1,1) cycle.
 
-    ``fine`` = (cols, vals, inv, P_p, P_i, P_d, R_p, R_i, R_d, res): the finest level's ELL
-    matrix and inverse diagonal, its prolongator / restriction (CSR) and residual buffer.
-    ``lv`` = the coarse levels packed in flat arrays (``_pack_levels``), so the whole cycle takes
-    plain arrays (no typed lists: those compile at run time and cost a Python call per use)."""
-    (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0) = fine
+    ``fine`` = (cols, vals, inv, P_c, P_v, R_c, R_v, res): the finest level's ELL matrix and
+    inverse diagonal, its prolongator and restriction (ELL: ``sparse.csr_to_ell_rect``) and
+    residual buffer.  ``lv`` = the coarse levels and the transfers between them packed in flat
+    arrays (``_pack_levels``), so the whole cycle takes plain arrays (no typed lists: those
+    compile at run time and cost a Python call per use)."""
+    (cols0, vals0, inv0, P0c, P0v, R0c, R0v, res0) = fine
     (ecols, evals, einv, eoff, ewidth, voff, xs, bs, rs,
-     Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno) = lv
+     Pc, Pv, poff, pwidth, Rc, Rv, roff, rwidth) = lv
     nc = voff.shape[0] - 1  # coarse levels
     # level 0 (fine): pre-smooth from zero, residual, restrict
     z[:] = 0.0
@@ -136,17 +138,17 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         return
     _gs(cols0, vals0, inv0, z, r, True)
     ell_residual(cols0, vals0, z, r, res0)
-    csr_product(R0p, R0i, R0d, res0, bs[voff[0]:voff[1]])
+    ell_product_exact(R0c, R0v, res0, bs[voff[0]:voff[1]])
     for l in range(nc - 1):  # coarse levels above the coarsest
-        cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
+        cols, vals = _packed(ecols, evals, eoff, ewidth, l)
         x = xs[voff[l]:voff[l + 1]]
         b = bs[voff[l]:voff[l + 1]]
         rr = rs[voff[l]:voff[l + 1]]
         x[:] = 0.0
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, b, True)
         ell_residual(cols, vals, x, b, rr)
-        csr_product(Rp[rpo[l]:rpo[l + 1]], Ri[rno[l]:rno[l + 1]], Rd[rno[l]:rno[l + 1]], rr,
-              bs[voff[l + 1]:voff[l + 2]])
+        Rl_c, Rl_v = _packed(Rc, Rv, roff, rwidth, l)
+        ell_product_exact(Rl_c, Rl_v, rr, bs[voff[l + 1]:voff[l + 2]])
     b = bs[voff[nc - 1]:voff[nc]]
     xl = xs[voff[nc - 1]:voff[nc]]
     m = b.shape[0]
@@ -155,19 +157,13 @@ def _vcycle(fine, lv, coarse_inv, r, z):
         for c in range(m):
             s += coarse_inv[a, c] * b[c]
         xl[a] = s
-    for l in range(nc - 2, -1, -1):  # back up: prolongate, correct, post-smooth
-        cols, vals = _level_matrix(ecols, evals, eoff, ewidth, voff, l)
-        n = cols.shape[0]
+    for l in range(nc - 2, -1, -1):  # back up: prolongate and correct, post-smooth
+        cols, vals = _packed(ecols, evals, eoff, ewidth, l)
         x = xs[voff[l]:voff[l + 1]]
-        rr = rs[voff[l]:voff[l + 1]]
-        csr_product(Pp[ppo[l]:ppo[l + 1]], Pi[pno[l]:pno[l + 1]], Pd[pno[l]:pno[l + 1]],
-              xs[voff[l + 1]:voff[l + 2]], rr)
-        for k in range(n):
-            x[k] += rr[k]
+        Pl_c, Pl_v = _packed(Pc, Pv, poff, pwidth, l)
+        ell_product_add(Pl_c, Pl_v, xs[voff[l + 1]:voff[l + 2]], x)
         _gs(cols, vals, einv[voff[l]:voff[l + 1]], x, bs[voff[l]:voff[l + 1]], False)
-    csr_product(P0p, P0i, P0d, xs[voff[0]:voff[1]], res0)
-    for k in range(z.shape[0]):
-        z[k] += res0[k]
+    ell_product_add(P0c, P0v, xs[voff[0]:voff[1]], z)
     _gs(cols0, vals0, inv0, z, r, False)
 
 
@@ -192,8 +188,7 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
     it = 0
     while it < maxiter:
         it += 1
-        ell_product_exact(cols, vals, p, q)
-        alpha = rz / dot(p, q)
+        alpha = rz / ell_product_dot(cols, vals, p, q)
         for k in range(n):
             x[k] += alpha * p[k]
             r[k] -= alpha * q[k]
@@ -212,11 +207,11 @@ def _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter):
 @kernel()
 def _amg_pcg_fine(cols0, vals0, transfer0, lv, coarse_inv, b, x, rtol, maxiter):
     """``_amg_pcg`` with the finest level given as its matrix (ELL, diagonal first: its inverse
-    diagonal is taken from ``vals0`` here) and ``transfer0`` = (P0 indptr, indices, data, R0
-    indptr, indices, data, residual buffer)."""
-    P0p, P0i, P0d, R0p, R0i, R0d, res0 = transfer0
+    diagonal is taken from ``vals0`` here) and ``transfer0`` = (P0 cols, vals, R0 cols, vals,
+    residual buffer)."""
+    P0c, P0v, R0c, R0v, res0 = transfer0
     inv0 = 1.0 / vals0[:, 0]
-    fine = (cols0, vals0, inv0, P0p, P0i, P0d, R0p, R0i, R0d, res0)
+    fine = (cols0, vals0, inv0, P0c, P0v, R0c, R0v, res0)
     return _amg_pcg(fine, lv, coarse_inv, b, x, rtol, maxiter)
 
 
@@ -242,26 +237,58 @@ RS_SECOND_PASS = True
 COARSE_DROP = 0.02
 
 
+@kernel()
+def _thin_rows(indptr, indices, data, theta):
+    """``thinned`` on canonical CSR arrays: (indptr, indices, data) of the result, each row's
+    dropped entries summed in column order and added to its diagonal; entries that come out
+    exactly zero are left out (as scipy's sum of sparse matrices leaves them)."""
+    n = indptr.shape[0] - 1
+    m = np.zeros(n)
+    for i in range(n):
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] != i and abs(data[k]) > m[i]:
+                m[i] = abs(data[k])
+    lump = np.zeros(n)
+    keep = np.zeros(data.shape[0], dtype=np.bool_)
+    for i in range(n):
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j != i and abs(data[k]) < theta * np.sqrt(m[i] * m[j]):
+                lump[i] += data[k]
+            else:
+                keep[k] = True
+    out_ptr = np.zeros(n + 1, dtype=np.int64)
+    out_ind = np.empty(data.shape[0], dtype=np.int32)
+    out_dat = np.empty(data.shape[0])
+    q = 0
+    for i in range(n):
+        for k in range(indptr[i], indptr[i + 1]):
+            if keep[k]:
+                v = data[k] + lump[i] if indices[k] == i else data[k]
+                if v != 0.0:
+                    out_ind[q] = indices[k]
+                    out_dat[q] = v
+                    q += 1
+        out_ptr[i + 1] = q
+    return out_ptr, out_ind[:q].copy(), out_dat[:q].copy()
+
+
 def thinned(A, theta):
     """Symmetric CSR matrix A without its off-diagonal entries |a_ij| < theta sqrt(m_i m_j)
     (m_i: row i's largest off-diagonal magnitude), each added to its row's diagonal.  The test is
     symmetric in i and j, so the result stays symmetric; the row sums stay (A 1 = A' 1), so the
     near-null space of the pressure (the constant) stays; and a row's diagonal dominance
     a_ii - sum |a_ij| never falls, since a dropped negative entry takes as much from the diagonal
-    as from the off-diagonal sum and a positive one adds to the diagonal."""
+    as from the off-diagonal sum and a positive one adds to the diagonal.  Every row of A must
+    hold its diagonal (those of the Galerkin levels of an SPD matrix do)."""
     import scipy.sparse as sp
 
     if theta <= 0.0:
         return A.tocsr()
-    C = A.tocoo()
-    off = C.row != C.col
-    m = np.zeros(C.shape[0])
-    np.maximum.at(m, C.row[off], np.abs(C.data[off]))
-    drop = off & (np.abs(C.data) < theta * np.sqrt(m[C.row] * m[C.col]))
-    lump = np.bincount(C.row[drop], weights=C.data[drop], minlength=C.shape[0])
-    keep = ~drop
-    out = sp.csr_matrix((C.data[keep], (C.row[keep], C.col[keep])), shape=C.shape)
-    return (out + sp.diags(lump)).tocsr()
+    A = A.tocsr(copy=True)
+    A.sort_indices()
+    indptr, indices, data = _thin_rows(*_csr_arrays(A), float(theta))
+    return sp.csr_matrix((data, indices, indptr), shape=A.shape)
 
 
 def coarse_inverse(A):
@@ -298,26 +325,30 @@ def _csr_arrays(M):
             np.ascontiguousarray(M.data, dtype=np.float64))
 
 
+def _transfer(P):
+    """(P cols, vals, R cols, vals): prolongator P and restriction R = P^T in ELL form."""
+    return (*csr_to_ell_rect(*_csr_arrays(P)), *csr_to_ell_rect(*_csr_arrays(P.T)))
+
+
 def _pack_levels(coarse_A, Ps):
     """The coarse levels 1..L-1 (ELL matrices from diagonal-first CSR ``coarse_A``) and the
-    prolongators / restrictions between levels 1..L-1 (``Ps`` = P_1 .. P_{L-2}) as the flat
-    tuple ``_vcycle`` takes."""
+    prolongators / restrictions between levels 1..L-1 (``Ps`` = P_1 .. P_{L-2}, in ELL form:
+    ``_transfer``) as the flat tuple ``_vcycle`` takes."""
     ells = [csr_to_ell(*a) for a in coarse_A]
     ecols, eoff = _concat([e[0] for e in ells], np.int32)
     evals, _ = _concat([e[1] for e in ells], np.float64)
     ewidth = np.array([e[0].shape[1] for e in ells], dtype=np.int64)
     einv, voff = _concat([1.0 / e[1][:, 0] for e in ells], np.float64)
-    csr_P = [_csr_arrays(P) for P in Ps]
-    csr_R = [_csr_arrays(P.T) for P in Ps]
-    Pp, ppo = _concat([c[0] for c in csr_P], np.int64)
-    Pi, pno = _concat([c[1] for c in csr_P], np.int32)
-    Pd, _ = _concat([c[2] for c in csr_P], np.float64)
-    Rp, rpo = _concat([c[0] for c in csr_R], np.int64)
-    Ri, rno = _concat([c[1] for c in csr_R], np.int32)
-    Rd, _ = _concat([c[2] for c in csr_R], np.float64)
+    transfers = [_transfer(P) for P in Ps]
+    packed = []
+    for j in range(0, 4, 2):  # the prolongators, then the restrictions
+        c, off = _concat([t[j] for t in transfers], np.int32)
+        v, _ = _concat([t[j + 1] for t in transfers], np.float64)
+        width = np.array([t[j].shape[1] for t in transfers], dtype=np.int64)
+        packed += [c, v, off, width]
     size = int(voff[-1])
     return (ecols, evals, einv, eoff, ewidth, voff, np.zeros(size), np.zeros(size),
-            np.zeros(size), Pp, Pi, Pd, Rp, Ri, Rd, ppo, pno, rpo, rno)
+            np.zeros(size), *packed)
 
 
 class _Hierarchy:
@@ -359,10 +390,9 @@ class _Hierarchy:
 
     def _set_P0(self, P):
         if P is None:
-            z = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0))
-            self._P0, self._R0 = z, z
+            self._transfer0 = (np.zeros((0, 1), np.int32), np.zeros((0, 1))) * 2
         else:
-            self._P0, self._R0 = _csr_arrays(P), _csr_arrays(P.T)
+            self._transfer0 = _transfer(P)
 
     def adopt(self, key, max_new=0):
         """True if this hierarchy can precondition the unknowns ``key`` (particle of each row).
@@ -405,10 +435,14 @@ class _Hierarchy:
         self.near_uses += 1
         return True
 
+    def fine_level(self, cols, vals):
+        """The ``fine`` tuple ``_vcycle`` takes for the current matrix (ELL, diagonal first)."""
+        return (cols, vals, 1.0 / vals[:, 0], *self._transfer0, np.empty(cols.shape[0]))
+
     def run(self, cols, vals, b, x, rtol, maxiter):
         """CG on the current matrix (ELL, diagonal first; the finest level always takes it) with
         this hierarchy."""
-        return _amg_pcg_fine(cols, vals, (*self._P0, *self._R0, np.empty(b.size)), self.lv,
+        return _amg_pcg_fine(cols, vals, (*self._transfer0, np.empty(b.size)), self.lv,
                              self.coarse_inv, b, x, rtol, maxiter)
 
 
