@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numba
 import numpy as np
 import pytest
 from numba import njit
@@ -95,6 +96,50 @@ def test_madd_pair_refuses_a_signed_index():
 
     with pytest.raises(TypingError):
         signed(np.zeros(2))
+
+
+_M = 3
+
+
+@njit
+def _moments_stack(x, w):  # sums of w x^a, a = 0.._M - 1, accumulated on the stack
+    acc = numba.carray(jit.stack_buffer(_M), (_M,))
+    for a in range(_M):
+        acc[a] = 0.0
+    for i in range(x.shape[0]):
+        t = w[i]
+        for a in range(_M):
+            acc[a] += t
+            t *= x[i]
+    return acc.copy()
+
+
+@njit
+def _moments_heap(x, w):
+    acc = np.zeros(_M)
+    for i in range(x.shape[0]):
+        t = w[i]
+        for a in range(_M):
+            acc[a] += t
+            t *= x[i]
+    return acc
+
+
+def test_stack_buffer_accumulates_to_the_heap_arrays_bits():
+    rng = np.random.default_rng(8)
+    x, w = rng.standard_normal(1001), rng.standard_normal(1001)
+    stack, heap = _moments_stack(x, w), _moments_heap(x, w)
+    assert np.array_equal(stack, heap)
+    np.testing.assert_allclose(heap, [w.sum(), (w * x).sum(), (w * x * x).sum()], rtol=1e-12)
+
+
+def test_stack_buffer_refuses_a_size_known_only_at_run_time():
+    @njit
+    def sized_at_run_time(n):
+        return numba.carray(jit.stack_buffer(n), (1,))[0]
+
+    with pytest.raises(TypingError):
+        sized_at_run_time(np.int64(3))
 
 
 def _package_imports(source):

@@ -35,7 +35,8 @@ row sums in stored order are scalar code on every x86 target, no slower where ga
 (``tests/test_jit.py::test_v_cycle_kernels_have_no_gathers_on_an_avx512_target``).
 
 ``madd_pair`` is an intrinsic for the kernels' hot loops: a two-lane multiply and add on an
-interleaved (u, v) pair, the scalar operations to the last bit.
+interleaved (u, v) pair, the scalar operations to the last bit.  ``stack_buffer`` gives a kernel
+a few accumulators on the stack, which the compiler keeps in registers.
 """
 from __future__ import annotations
 
@@ -45,6 +46,7 @@ from pathlib import Path
 import numba
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 
@@ -168,3 +170,23 @@ def madd_pair(typingctx, su, sv, a, arr, c):
                                    builder.extract_element(acc, lane[1])])
 
     return sig, codegen
+
+
+@intrinsic
+def stack_buffer(typingctx, n):
+    """A pointer to ``n`` float64 on the calling kernel's stack (``n`` a compile-time constant),
+    for ``numba.carray(stack_buffer(n), shape)``: a small array of accumulators that never
+    leaves the kernel.  The compiler knows stack memory does not alias the kernel's argument
+    arrays, so it keeps accumulators indexed by unrolled constants in registers; in a heap array
+    (``np.zeros``) each ``+=`` is a load and a store, since a store there might change the
+    arguments the loop reads next.  The arithmetic is the same, so are the bits.  The
+    buffer is uninitialised and lives until the kernel returns."""
+    if not isinstance(n, types.IntegerLiteral) or n.literal_value < 1:
+        return None
+    size = n.literal_value
+
+    def codegen(context, builder, signature, args):
+        buf = cgutils.alloca_once(builder, ir.ArrayType(ir.DoubleType(), size))
+        return builder.bitcast(buf, ir.DoubleType().as_pointer())
+
+    return types.CPointer(types.float64)(n), codegen

@@ -239,9 +239,10 @@ COARSE_DROP = 0.02
 
 @kernel()
 def _thin_rows(indptr, indices, data, theta):
-    """``thinned`` on canonical CSR arrays: (indptr, indices, data) of the result, each row's
-    dropped entries summed in column order and added to its diagonal; entries that come out
-    exactly zero are left out (as scipy's sum of sparse matrices leaves them)."""
+    """``thinned`` on CSR arrays (no duplicates; the columns in any order, as pyamg's Galerkin
+    products leave them): (indptr, indices, data) of the result, each row's kept entries in
+    their stored order, its dropped ones summed in their stored order and added to its
+    diagonal; entries that come out exactly zero are left out."""
     n = indptr.shape[0] - 1
     m = np.zeros(n)
     for i in range(n):
@@ -285,8 +286,6 @@ def thinned(A, theta):
 
     if theta <= 0.0:
         return A.tocsr()
-    A = A.tocsr(copy=True)
-    A.sort_indices()
     indptr, indices, data = _thin_rows(*_csr_arrays(A), float(theta))
     return sp.csr_matrix((data, indices, indptr), shape=A.shape)
 
