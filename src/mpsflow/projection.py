@@ -102,8 +102,8 @@ def _projection_kernel(K):
     matrix G_aq = sum d_a r_q + d_q r_a (upper triangle: twice the symmetric part of D^T R)
     and f = D^T r0, solves (G / 2) c = f, and adds D c.  K is a constant of the kernel, so its
     loops unroll: about twice as fast as with K read at run time; and G and f are accumulated
-    on the stack (``jit.stack_buffer``), so in registers: the sums cost half of what they
-    cost in heap arrays (paper case, K = 4)."""
+    on the stack (``jit.stack_buffer``), so in registers: a call costs a third less than with
+    them in heap arrays (paper case, K = 4: ``benchmarks/README.md``)."""
     KK = K * K
 
     def project(row, dhist, rhist, r0, x):
