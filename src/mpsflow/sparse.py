@@ -102,28 +102,30 @@ def csr_product(indptr, indices, data, xv, out):
         out[r] = s
 
 
+@kernel(inline="always")
+def row_sum(cols, vals, xv, r):
+    """sum_k vals[r, k] xv[cols[r, k]] of ELL row r, in its stored order, padding included:
+    the row sum of every ELL kernel here."""
+    s = 0.0
+    for k in range(cols.shape[1]):
+        s += vals[r, k] * xv[np.uint64(cols[r, k])]
+    return s
+
+
 @kernel()
 def ell_product_exact(cols, vals, xv, out):
     """out = A xv on ELL rows, each row summed in its stored order (the CSR order, then the
     padding's zeros): the CSR product to the last bit, some 30 % faster (no row pointers)."""
-    n, width = cols.shape
-    for r in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[r, k] * xv[np.uint64(cols[r, k])]
-        out[r] = s
+    for r in range(cols.shape[0]):
+        out[r] = row_sum(cols, vals, xv, r)
 
 
 @kernel()
 def ell_product_add(cols, vals, xv, out):
     """out += A xv on ELL rows, each row's sum in its stored order (``ell_product_exact``), then
     added: the product and the addition to the last bit, in one pass."""
-    n, width = cols.shape
-    for r in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[r, k] * xv[np.uint64(cols[r, k])]
-        out[r] += s
+    for r in range(cols.shape[0]):
+        out[r] += row_sum(cols, vals, xv, r)
 
 
 @kernel()
@@ -131,12 +133,9 @@ def ell_product_dot(cols, vals, xv, out):
     """out = A xv (``ell_product_exact``) and returns xv . out summed in index order
     (``dot(xv, out)`` to the last bit): CG's product and its step length's denominator in
     one pass, the dot product's chain of additions hidden behind the rows."""
-    n, width = cols.shape
     d = 0.0
-    for r in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[r, k] * xv[np.uint64(cols[r, k])]
+    for r in range(cols.shape[0]):
+        s = row_sum(cols, vals, xv, r)
         out[r] = s
         d += xv[r] * s
     return d
@@ -145,12 +144,8 @@ def ell_product_dot(cols, vals, xv, out):
 @kernel()
 def ell_residual(cols, vals, x, b, out):
     """out = b - A x on ELL rows, each row's sum in its stored order (``ell_product_exact``)."""
-    n, width = cols.shape
-    for i in range(n):
-        s = 0.0
-        for k in range(width):
-            s += vals[i, k] * x[np.uint64(cols[i, k])]
-        out[i] = b[i] - s
+    for i in range(cols.shape[0]):
+        out[i] = b[i] - row_sum(cols, vals, x, i)
 
 
 @kernel()
