@@ -62,6 +62,29 @@ def test_amg_reuses_hierarchy_and_rebuilds_on_new_unknowns(ppe_system):
     assert s.setups == 3 and res5 <= 1e-8 and abs(it5 - it1) <= 1
 
 
+def test_a_resorted_key_permutes_the_setups_transfers_to_the_last_bit(ppe_system):
+    """A re-sorting (the same particles in another row order): P_0's rows and R_0's columns
+    follow the particles, built from the setup's ELL arrays (``_permuted_transfer``), the
+    arrays the CSR route (rows of the setup's P_0 taken in the new order, transposed) gives;
+    the setup's own order gives back its own arrays."""
+    from mpsflow import linsolve
+
+    sim, row, nrow, ip, ind, dat, rhs = ppe_system("poiseuille", spacing=2.5e-4)
+    key = ppe.row_keys(row, nrow, sim.ids)
+    h = linsolve._Hierarchy(key, ip, ind, dat, "rs", 100)
+    own = h._transfer0
+    perm = np.random.default_rng(1).permutation(nrow)
+    assert h.adopt(key[perm])
+    via_csr = linsolve._transfer(h._setup_P0[perm].tocsr())
+    assert len(h._transfer0) == len(via_csr) == 4
+    for got, ref in zip(h._transfer0, via_csr):
+        assert got.dtype == ref.dtype and got.shape == ref.shape
+        assert np.array_equal(got, ref)
+    assert h.adopt(key)
+    for got, ref in zip(h._transfer0, own):
+        assert np.array_equal(got, ref)
+
+
 def test_amg_rebuilds_an_aged_hierarchy(ppe_system):
     """A hierarchy that needs rebuild_after iterations more than its first solve did is set up
     anew at the next solve; one that keeps its count is reused."""

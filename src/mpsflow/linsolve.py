@@ -324,6 +324,39 @@ def _csr_arrays(M):
             np.ascontiguousarray(M.data, dtype=np.float64))
 
 
+@kernel()
+def _permuted_transfer(Pc, Pv, counts, perm, ncoarse):
+    """``_transfer`` of P_0 with its rows permuted (row r = setup row ``perm[r]``; ``counts``:
+    the setup rows' entries) straight from the setup's ELL arrays: the rows copied, R = P^T
+    built with each row's fine indices ascending, as from CSR (the same arrays, bit for bit)."""
+    n, w = perm.shape[0], Pc.shape[1]
+    cols = np.empty((n, w), dtype=np.int32)
+    vals = np.empty((n, w))
+    per_coarse = np.zeros(ncoarse, dtype=np.int64)
+    for r in range(n):
+        src = perm[r]
+        for k in range(w):
+            cols[r, k] = Pc[src, k]
+            vals[r, k] = Pv[src, k]
+        for k in range(counts[src]):
+            per_coarse[Pc[src, k]] += 1
+    rw = 1
+    for c in range(ncoarse):
+        if per_coarse[c] > rw:
+            rw = per_coarse[c]
+    rcols = np.zeros((ncoarse, rw), dtype=np.int32)
+    rvals = np.zeros((ncoarse, rw))
+    fill = np.zeros(ncoarse, dtype=np.int64)
+    for r in range(n):
+        src = perm[r]
+        for k in range(counts[src]):
+            c = Pc[src, k]
+            rcols[c, fill[c]] = r
+            rvals[c, fill[c]] = Pv[src, k]
+            fill[c] += 1
+    return cols, vals, rcols, rvals
+
+
 def _transfer(P):
     """(P cols, vals, R cols, vals): prolongator P and restriction R = P^T in ELL form."""
     return (*csr_to_ell_rect(*_csr_arrays(P)), *csr_to_ell_rect(*_csr_arrays(P.T)))
@@ -381,6 +414,8 @@ class _Hierarchy:
         self._setup_sorted = key[self._setup_order]
         self._setup_P0 = Ps[0] if Ps else None  # adopt() derives the current P_0 from it
         self._set_P0(self._setup_P0)
+        self._setup_transfer0 = self._transfer0  # and a re-sorting, from these
+        self._setup_counts = np.diff(Ps[0].indptr).astype(np.int64) if Ps else None
         self.changed = 0  # particles that differ from the setup's unknowns
         self.near_uses = 0
         self.near_limit = 3
@@ -414,6 +449,12 @@ class _Hierarchy:
         if changed > max_new:
             return False
         perm = np.where(found, self._setup_order[pos], 0)  # setup row of each new row
+        if not changed:  # a re-sorting: the setup's rows of P_0 permuted (and R_0's columns)
+            Pc, Pv, Rc, Rv = self._setup_transfer0
+            self._transfer0 = _permuted_transfer(Pc, Pv, self._setup_counts, perm, Rc.shape[0])
+            self.changed = 0
+            self.key = key.copy()
+            return self._count_use()
         P = self._setup_P0[perm].tocsr()
         if changed:
             P = (sp_diags(found.astype(np.float64)) @ P).tocsr()
