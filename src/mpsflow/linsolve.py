@@ -332,28 +332,27 @@ def _permuted_transfer(Pc, Pv, counts, perm, ncoarse):
     n, w = perm.shape[0], Pc.shape[1]
     cols = np.empty((n, w), dtype=np.int32)
     vals = np.empty((n, w))
-    per_coarse = np.zeros(ncoarse, dtype=np.int64)
+    rptr = np.zeros(ncoarse + 1, dtype=np.int64)
     for r in range(n):
         src = perm[r]
         for k in range(w):
             cols[r, k] = Pc[src, k]
             vals[r, k] = Pv[src, k]
         for k in range(counts[src]):
-            per_coarse[Pc[src, k]] += 1
-    rw = 1
+            rptr[Pc[src, k] + 1] += 1
     for c in range(ncoarse):
-        if per_coarse[c] > rw:
-            rw = per_coarse[c]
-    rcols = np.zeros((ncoarse, rw), dtype=np.int32)
-    rvals = np.zeros((ncoarse, rw))
-    fill = np.zeros(ncoarse, dtype=np.int64)
-    for r in range(n):
+        rptr[c + 1] += rptr[c]
+    rind = np.empty(rptr[ncoarse], dtype=np.int32)
+    rdat = np.empty(rptr[ncoarse])
+    fill = rptr[:-1].copy()
+    for r in range(n):  # R's rows: the fine rows in ascending order
         src = perm[r]
         for k in range(counts[src]):
             c = Pc[src, k]
-            rcols[c, fill[c]] = r
-            rvals[c, fill[c]] = Pv[src, k]
+            rind[fill[c]] = r
+            rdat[fill[c]] = Pv[src, k]
             fill[c] += 1
+    rcols, rvals = csr_to_ell_rect(rptr, rind, rdat)
     return cols, vals, rcols, rvals
 
 
