@@ -5,11 +5,12 @@ pyamg's classical Ruge-Stueben setup (default, with ``RS_THETA`` and ``RS_SECOND
 smoothed aggregation); the V-cycle and the CG iteration run in numba, so an iteration costs a few
 sparse passes and no Python; the level matrices and the transfers between them are held in ELL
 form (fixed-width rows: no row pointers, and the transfers' rows of 1-11 entries cost a third
-less than in CSR), and CG's product sums its step length's denominator in the same pass.  Every row sum runs in its stored order with IEEE rounding (no
-``fastmath``: ``jit.kernel``), so the loops compile to the same scalar code, and give the same
-bits, on every x86 processor.  The PPE matrix changes a little every step while its unknowns
-stay the same particles, so the hierarchy is kept and reused as a preconditioner: the finest level
-always uses the current matrix, the coarse levels a recent one.  A re-sorting of the particles
+less than in CSR), and CG's product sums its step length's denominator in the same pass.
+Every row sum runs in its stored order with IEEE rounding (no ``fastmath``: ``jit.kernel``), so
+the loops compile to the same scalar code, and give the same bits, on every x86 processor.  The
+PPE matrix changes a little every step while its unknowns stay the same particles, so the
+hierarchy is kept and reused as a preconditioner: the finest level always uses the current
+matrix, the coarse levels a recent one.  A re-sorting of the particles
 permutes the prolongator's rows; a few particles joining or leaving the unknowns (free-surface
 flags flickering) give it empty / dropped rows; it is rebuilt when more than ``adopt_fraction``
 of the unknowns changed since the setup, or when a solve takes ``rebuild_after`` CG
@@ -19,8 +20,9 @@ the 0.2 mm channel at 5 deg: 6 iterations after a setup, 12-15 some 4000 steps l
 recomputing the Galerkin products R A P from the current matrix with the setup's P restores
 fresh levels at first and not at all after 0.6 s; a new setup always does).  A setup costs
 some 20 solves; with ``rebuild_after`` = 2 that channel sets up about once per 1000 steps and
-averages 7.5 iterations, against 9.5 when it rebuilds only at twice the first count.  The V-cycle is symmetric (forward Gauss-Seidel
-before, backward after, R = P^T) so the preconditioned operator stays SPD for CG.  The coarse
+averages 7.5 iterations, against 9.5 when it rebuilds only at twice the first count.  The
+V-cycle is symmetric (forward Gauss-Seidel before, backward after, R = P^T) so the
+preconditioned operator stays SPD for CG.  The coarse
 levels above the coarsest are smoothed with their Galerkin matrices thinned of their smallest
 entries (``COARSE_DROP``, ``thinned``): a cheaper cycle for the same iteration count.  Thinned,
 a level's matrix stays symmetric, so the cycle does; each dropped entry moves the matrix by
@@ -448,17 +450,13 @@ class _Hierarchy:
         if changed > max_new:
             return False
         perm = np.where(found, self._setup_order[pos], 0)  # setup row of each new row
-        if not changed:  # a re-sorting: the setup's rows of P_0 permuted (and R_0's columns)
-            Pc, Pv, Rc, Rv = self._setup_transfer0
-            self._transfer0 = _permuted_transfer(Pc, Pv, self._setup_counts, perm, Rc.shape[0])
-            self.changed = 0
-            self.key = key.copy()
-            return self._count_use()
-        P = self._setup_P0[perm].tocsr()
-        if changed:
-            P = (sp_diags(found.astype(np.float64)) @ P).tocsr()
+        if changed:  # a near set: rows of particles not in the setup left empty
+            P = (sp_diags(found.astype(np.float64)) @ self._setup_P0[perm]).tocsr()
             P.eliminate_zeros()
-        self._set_P0(P)
+            self._set_P0(P)
+        else:  # a re-sorting: the setup's rows of P_0 permuted (and R_0's columns)
+            Pc, Pv, Rc, _ = self._setup_transfer0
+            self._transfer0 = _permuted_transfer(Pc, Pv, self._setup_counts, perm, Rc.shape[0])
         self.changed = changed
         self.key = key.copy()
         return self._count_use()
