@@ -55,7 +55,8 @@ def csr_to_ell_rect(indptr, indices, data):
     """ELL (cols, vals) copy of any CSR matrix (a prolongator, a restriction: not square, no
     diagonal): rows in their CSR order, padded to the longest with column 0 and value 0, so a
     row sum over the padding adds zeros after the CSR entries (``ell_product_exact`` gives the
-    CSR product's bits).  About 1.5x faster than the CSR product on rows of 1-11 entries."""
+    CSR product's bits).  1.2-1.6x faster than the CSR product on rows of 1-11 entries
+    (the V-cycle's transfers on the paper case: ``benchmarks/README.md``)."""
     n = indptr.shape[0] - 1
     cols, vals = pack_ell(indices, data, indptr[:-1], indptr[1:] - indptr[:-1])
     for i in range(n):
