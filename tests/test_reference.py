@@ -102,34 +102,36 @@ def test_missing_table_row_and_bad_input(reference, capsys):
     assert main(["compare-reference", "--reference", str(root)]) == 2
 
 
-def test_cost_tables_are_not_compared(reference):
+def _with_table(reference, fresh_name, table, in_reference, in_fresh):
+    """The reference set and a fresh one (``_tables``), each with one more table ``table``
+    holding the given text; returns (fresh, reference) directories."""
     root, out = reference
-    (out / "tables" / "cost.csv").write_text("case,angle,spacing,wall_time_s\npoiseuille,2,0.001,3.0\n")
-    fresh = root / "fresh3"
+    (out / "tables" / table).write_text(in_reference)
+    fresh = root / fresh_name
     _tables(fresh)
-    (fresh / "cost.csv").write_text("case,angle,spacing,wall_time_s\npoiseuille,2,0.001,9.0\n")
+    (fresh / table).write_text(in_fresh)
+    return fresh, out
+
+
+def test_cost_tables_are_not_compared(reference):
+    head = "case,angle,spacing,wall_time_s\n"
+    fresh, out = _with_table(reference, "fresh3", "cost.csv", head + "poiseuille,2,0.001,3.0\n",
+                             head + "poiseuille,2,0.001,9.0\n")
     assert compare(fresh, out) == []
 
 
 def test_rows_told_apart_by_their_preset_are_each_compared(reference):
     """The validation tables hold one row per preset and spacing: a moved cell of the first
     preset's row is found, and the measured speed is not compared (it holds for its host)."""
-    root, out = reference
     table = "preset,spacing,particle_steps_per_s,Z_error_rms\npaper,0.01,2e5,{}\nconsistent,0.01,3e5,0.2\n"
-    (out / "tables" / "validation_dam_break.csv").write_text(table.format(0.37))
-    fresh = root / "fresh4"
-    _tables(fresh)
-    (fresh / "validation_dam_break.csv").write_text(
-        table.replace("2e5", "4e5").format(0.39))
+    fresh, out = _with_table(reference, "fresh4", "validation_dam_break.csv", table.format(0.37),
+                             table.replace("2e5", "4e5").format(0.39))
     moved = compare(fresh, out)
     assert [(m.row, m.column) for m in moved] == [("preset=paper, spacing=0.01", "Z_error_rms")]
 
 
 def test_a_table_whose_key_columns_repeat_is_refused(reference):
-    root, out = reference
-    (out / "tables" / "twice.csv").write_text("spacing,x\n0.01,1\n0.01,2\n")
-    fresh = root / "fresh5"
-    _tables(fresh)
-    (fresh / "twice.csv").write_text("spacing,x\n0.01,1\n0.01,2\n")
+    twice = "spacing,x\n0.01,1\n0.01,2\n"
+    fresh, out = _with_table(reference, "fresh5", "twice.csv", twice, twice)
     with pytest.raises(ValueError, match="twice.csv: two rows have the key 'spacing=0.01'"):
         compare(fresh, out)
